@@ -1,0 +1,74 @@
+cmake_minimum_required(VERSION 3.16)
+# Debian's PCL config pulls in VTK/MPI, whose checks need the C language.
+project(pcl_wgicp VERSION 0.1.0 LANGUAGES C CXX)
+
+option(PCL_WGICP_BUILD_TESTS "Build the unit tests" ON)
+option(PCL_WGICP_BUILD_EXAMPLES "Build the example programs" ON)
+option(PCL_WGICP_BUILD_BENCHMARKS "Build the Google Benchmark suites" ON)
+option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
+set(PCL_WGICP_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Folder of the real lidar data used by tests and tools (never copied into the project)")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search registration io features filters)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+set(PCL_WGICP_MODEL_INSTALL_DIR "${CMAKE_INSTALL_FULL_DATADIR}/pcl_wgicp/models")
+
+# Warnings for our own targets only.
+add_library(pcl_wgicp_warnings INTERFACE)
+target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
+
+file(GLOB PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
+add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
+target_include_directories(pcl_wgicp PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(pcl_wgicp SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_link_libraries(pcl_wgicp PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX
+                      PRIVATE $<BUILD_INTERFACE:pcl_wgicp_warnings>)
+target_compile_definitions(pcl_wgicp PUBLIC ${PCL_DEFINITIONS}
+  PRIVATE PCL_WGICP_MODEL_INSTALL_DIR="${PCL_WGICP_MODEL_INSTALL_DIR}"
+          PCL_WGICP_MODEL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+target_compile_features(pcl_wgicp PUBLIC cxx_std_17)
+set_target_properties(pcl_wgicp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+
+if(PCL_WGICP_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(PCL_WGICP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PCL_WGICP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+
+# ---- install + export: find_package(pcl_wgicp) -> pcl_wgicp::pcl_wgicp
+install(TARGETS pcl_wgicp EXPORT pcl_wgicpTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS pcl_wgicp_warnings EXPORT pcl_wgicpTargets)
+install(DIRECTORY include/pcl_wgicp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pcl_wgicp/models)
+install(EXPORT pcl_wgicpTargets NAMESPACE pcl_wgicp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
+configure_package_config_file(cmake/pcl_wgicpConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
