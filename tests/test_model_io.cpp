@@ -1,6 +1,7 @@
 // Model file: bit-exact round trips and one specific, readable error for every
 // kind of damage (truncation, flipped bytes, wrong magic/version, shapes, NaN).
 #include <pcl_wgicp/core/model_io.h>
+#include <pcl_wgicp/core/point_features.h>
 
 #include <gtest/gtest.h>
 
@@ -15,16 +16,7 @@ using namespace pcl_wgicp::core;
 namespace
 {
 
-const std::vector<std::string> kNames = { "x",
-                                          "y",
-                                          "z",
-                                          "range",
-                                          "linearity",
-                                          "planarity",
-                                          "scattering",
-                                          "normal_z_abs",
-                                          "log_eigen_sum",
-                                          "intensity" };
+const std::vector<std::string> kNames = pointFeatureNames(false);
 
 Model
 makeTestModel()
