@@ -1,0 +1,516 @@
+/**
+ * WeightedGeneralizedIterativeClosestPoint: a drop-in replacement for
+ * pcl::GeneralizedIterativeClosestPoint that accepts per-point weights, drops
+ * the lowest-weighted points, optionally uses soft (differentiable)
+ * correspondences, solves with Levenberg-Marquardt on SE(3) and can
+ * differentiate its result with respect to the weights (DESIGN §3-4).
+ *
+ * Point types: the library is pre-compiled for pcl::PointXYZ, pcl::PointXYZI,
+ * pcl::PointNormal, pcl_wgicp::PointXYZW and pcl_wgicp::PointXYZIW (Scalar
+ * float and double). Any other point type with x, y, z works too: this header
+ * carries the template definitions, so using the class with your own type
+ * instantiates it in your translation unit, with no extra step and no link
+ * error. (Register your type with POINT_CLOUD_REGISTER_POINT_STRUCT as for any
+ * PCL algorithm; a float field named `weight` is picked up as the weight.)
+ */
+#pragma once
+
+#include <pcl_wgicp/core/covariance.h>
+#include <pcl_wgicp/core/kdtree.h>
+#include <pcl_wgicp/core/lm_solver.h>
+#include <pcl_wgicp/core/wgicp_factor.h>
+#include <pcl_wgicp/lazy_kdtree.h>
+#include <pcl_wgicp/point_types.h>
+
+#include <pcl/registration/icp.h>
+
+#include <Eigen/Core>
+
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace pcl_wgicp {
+
+/** \brief Weighted, differentiable Generalized-ICP.
+ *
+ * With no weights, no rejection and one correspondence per point
+ * (the defaults) it computes what pcl::GeneralizedIterativeClosestPoint
+ * computes, with the same public API and defaults, several times faster.
+ *
+ * \tparam PointSource source point type
+ * \tparam PointTarget target point type
+ * \tparam Scalar precision of the transformation (the solver always uses double)
+ */
+template <typename PointSource, typename PointTarget, typename Scalar = float>
+class WeightedGeneralizedIterativeClosestPoint
+: public pcl::IterativeClosestPoint<PointSource, PointTarget, Scalar> {
+public:
+  using Base = pcl::IterativeClosestPoint<PointSource, PointTarget, Scalar>;
+  using Registration = pcl::Registration<PointSource, PointTarget, Scalar>;
+  using Base::getClassName;
+  using Base::reg_name_;
+  using Base::indices_;
+  using Base::target_;
+  using Base::input_;
+  using Base::tree_;
+  using Base::tree_reciprocal_;
+  using Base::nr_iterations_;
+  using Base::max_iterations_;
+  using Base::previous_transformation_;
+  using Base::final_transformation_;
+  using Base::transformation_;
+  using Base::transformation_epsilon_;
+  using Base::converged_;
+  using Base::corr_dist_threshold_;
+  using Base::inlier_threshold_;
+  using Base::min_number_correspondences_;
+  using Base::update_visualizer_;
+
+  using PointCloudSource = pcl::PointCloud<PointSource>;
+  using PointCloudSourcePtr = typename PointCloudSource::Ptr;
+  using PointCloudSourceConstPtr = typename PointCloudSource::ConstPtr;
+
+  using PointCloudTarget = pcl::PointCloud<PointTarget>;
+  using PointCloudTargetPtr = typename PointCloudTarget::Ptr;
+  using PointCloudTargetConstPtr = typename PointCloudTarget::ConstPtr;
+
+  using PointIndicesPtr = pcl::PointIndices::Ptr;
+  using PointIndicesConstPtr = pcl::PointIndices::ConstPtr;
+
+  using MatricesVector = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
+  using MatricesVectorPtr = pcl::shared_ptr<MatricesVector>;
+  using MatricesVectorConstPtr = pcl::shared_ptr<const MatricesVector>;
+
+  using InputKdTree = typename Registration::KdTree;
+  using InputKdTreePtr = typename Registration::KdTreePtr;
+
+  using Ptr = pcl::shared_ptr<WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>>;
+  using ConstPtr =
+      pcl::shared_ptr<const WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>>;
+
+  using Vector3 = typename Eigen::Matrix<Scalar, 3, 1>;
+  using Vector4 = typename Eigen::Matrix<Scalar, 4, 1>;
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix3 = typename Eigen::Matrix<Scalar, 3, 3>;
+  using Matrix4 = typename Base::Matrix4;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  using AngleAxis = typename Eigen::AngleAxis<Scalar>;
+  using WeightCloud = pcl::PointCloud<PointWeight>;
+
+  /** \brief Empty constructor, with pcl::GeneralizedIterativeClosestPoint's
+   * defaults: k = 20, epsilon 1e-3, rotation epsilon 2e-3, 200 iterations,
+   * transformation epsilon 5e-4, max correspondence distance 5 m, 20 optimizer
+   * iterations. */
+  WeightedGeneralizedIterativeClosestPoint();
+
+  /** \brief Provide the source cloud. Resets the source covariances and
+   * weights (set them after the cloud). */
+  void
+  setInputSource(const PointCloudSourceConstPtr& cloud) override;
+
+  /** \brief Provide the target cloud. Resets the target covariances and weights. */
+  void
+  setInputTarget(const PointCloudTargetConstPtr& target) override;
+
+  /** \brief Provide precomputed source covariances, one per source point
+   * (indexed like the cloud), e.g. from PointWeightEstimation::getCovariances. */
+  inline void
+  setSourceCovariances(const MatricesVectorPtr& covariances)
+  {
+    input_covariances_ = covariances;
+  }
+
+  /** \brief Provide precomputed target covariances, one per target point. */
+  inline void
+  setTargetCovariances(const MatricesVectorPtr& covariances)
+  {
+    target_covariances_ = covariances;
+  }
+
+  /** \brief The source covariances in use (computed by align when not given). */
+  inline MatricesVectorPtr
+  getSourceCovariances() const
+  {
+    return input_covariances_;
+  }
+
+  /** \brief The target covariances in use (computed by align when not given). */
+  inline MatricesVectorPtr
+  getTargetCovariances() const
+  {
+    return target_covariances_;
+  }
+
+  /** \brief Per-point source weights in [0, 1], one per source point. */
+  void
+  setSourceWeights(const WeightCloud::ConstPtr& weights);
+  /** \brief Per-point source weights in [0, 1], one per source point. */
+  void
+  setSourceWeights(std::vector<float> weights);
+  /** \brief Per-point target weights in [0, 1], one per target point. */
+  void
+  setTargetWeights(const WeightCloud::ConstPtr& weights);
+  /** \brief Per-point target weights in [0, 1], one per target point. */
+  void
+  setTargetWeights(std::vector<float> weights);
+  /** \brief Forget explicit source weights (the `weight` field, if any, or 1 is used). */
+  inline void
+  clearSourceWeights()
+  {
+    source_weights_user_.reset();
+  }
+  /** \brief Forget explicit target weights. */
+  inline void
+  clearTargetWeights()
+  {
+    target_weights_user_.reset();
+  }
+
+  /** \brief Fraction r in [0, 1) of the lowest-weighted points of each cloud
+   * dropped before aligning (ties broken by index; covariances still come from
+   * the full clouds). Default 0. */
+  inline void
+  setRejectionRatio(double ratio)
+  {
+    rejection_ratio_ = ratio;
+  }
+  inline double
+  getRejectionRatio() const
+  {
+    return rejection_ratio_;
+  }
+
+  /** \brief Number k_d of target neighbours per source point: 1 (default) is
+   * GICP's hard nearest neighbour, >= 2 the paper's soft correspondences. */
+  inline void
+  setSoftCorrespondences(int k_d)
+  {
+    k_soft_ = k_d;
+  }
+  inline int
+  getSoftCorrespondences() const
+  {
+    return k_soft_;
+  }
+
+  /** \brief Softmax temperature tau in metres for soft correspondences (default 1). */
+  inline void
+  setSoftCorrespondenceScale(double tau)
+  {
+    tau_ = tau;
+  }
+  inline double
+  getSoftCorrespondenceScale() const
+  {
+    return tau_;
+  }
+
+  /** \brief OpenMP threads; 0 (default) uses all cores. Results are identical
+   * for any thread count. */
+  inline void
+  setNumberOfThreads(unsigned int nr_threads = 0)
+  {
+    threads_ = nr_threads;
+  }
+  inline unsigned int
+  getNumberOfThreads() const
+  {
+    return threads_;
+  }
+
+  /** \brief Estimate a rigid transformation for fixed correspondences
+   * (cloud_src[indices_src[i]] <-> cloud_tgt[indices_tgt[i]]) by minimising the
+   * GICP cost with the current covariances; the pcl::GICP entry point,
+   * solved here with Levenberg-Marquardt.
+   * \param[in,out] transformation_matrix initial guess in, estimate out */
+  void
+  estimateRigidTransformationBFGS(const PointCloudSource& cloud_src,
+                                  const pcl::Indices& indices_src,
+                                  const PointCloudTarget& cloud_tgt,
+                                  const pcl::Indices& indices_tgt,
+                                  Matrix4& transformation_matrix);
+
+  /** \brief The Mahalanobis matrix M_i of the i-th source point of the last
+   * alignment (identity when it had no correspondence). */
+  inline const Eigen::Matrix3d&
+  mahalanobis(std::size_t index) const
+  {
+    assert(index < mahalanobis_.size());
+    return mahalanobis_[index];
+  }
+
+  /** \brief Derivative of the cost with respect to the rotation (pcl::GICP API).
+   * \param[in] x the state (tx, ty, tz, roll, pitch, yaw)
+   * \param[in] dCost_dR_T the derivative of the cost with respect to R^T
+   * \param[out] g its effect on the rotation part of the gradient */
+  void
+  computeRDerivative(const Vector6d& x, const Eigen::Matrix3d& dCost_dR_T, Vector6d& g) const;
+
+  /** \brief Rotation epsilon: max change of a rotation-matrix entry at convergence (2e-3). */
+  inline void
+  setRotationEpsilon(double epsilon)
+  {
+    rotation_epsilon_ = epsilon;
+  }
+  inline double
+  getRotationEpsilon() const
+  {
+    return rotation_epsilon_;
+  }
+
+  /** \brief Number of neighbours used for the covariances (default 20). */
+  void
+  setCorrespondenceRandomness(int k)
+  {
+    k_correspondences_ = k;
+  }
+  int
+  getCorrespondenceRandomness() const
+  {
+    return k_correspondences_;
+  }
+
+  /** \brief Damped trial steps per linearisation (default 20). */
+  void
+  setMaximumOptimizerIterations(int max)
+  {
+    max_inner_iterations_ = max;
+  }
+  int
+  getMaximumOptimizerIterations() const
+  {
+    return max_inner_iterations_;
+  }
+
+  /** \brief Translation gradient tolerance (default 1e-2). Kept for API
+   * compatibility; the LM solver stops on the step criteria. */
+  void
+  setTranslationGradientTolerance(double tolerance)
+  {
+    translation_gradient_tolerance_ = tolerance;
+  }
+  double
+  getTranslationGradientTolerance() const
+  {
+    return translation_gradient_tolerance_;
+  }
+
+  /** \brief Rotation gradient tolerance (default 1e-2). Kept for API compatibility. */
+  void
+  setRotationGradientTolerance(double tolerance)
+  {
+    rotation_gradient_tolerance_ = tolerance;
+  }
+  double
+  getRotationGradientTolerance() const
+  {
+    return rotation_gradient_tolerance_;
+  }
+
+  /** \brief The covariance regularisation epsilon (default 1e-3). */
+  inline void
+  setCovarianceEpsilon(double epsilon)
+  {
+    gicp_epsilon_ = epsilon;
+  }
+  inline double
+  getCovarianceEpsilon() const
+  {
+    return gicp_epsilon_;
+  }
+
+  /** \brief 6x6 information matrix (Gauss-Newton Hessian) of the last
+   * alignment, ordering (rx, ry, rz, tx, ty, tz), left perturbation,
+   * evaluated at the last linearisation (within the convergence tolerance of
+   * the optimum). */
+  inline const Matrix6d&
+  getFinalHessian() const
+  {
+    return final_hessian_;
+  }
+
+  /** \brief Original source indices that took part in the last alignment
+   * (finite, in the indices, not rejected). */
+  inline const std::vector<int>&
+  getActiveSourceIndices() const
+  {
+    return active_source_;
+  }
+
+  /** \brief Target indices that took part in the last alignment. */
+  inline const std::vector<int>&
+  getActiveTargetIndices() const
+  {
+    return active_target_;
+  }
+
+  /** \brief Why the last alignment stopped. */
+  inline core::LmStatus
+  getSolverStatus() const
+  {
+    return solver_status_;
+  }
+
+  /** \brief Align, see pcl::Registration::align (resets hasConverged first). */
+  inline void
+  align(PointCloudSource& output)
+  {
+    align(output, Matrix4::Identity());
+  }
+
+  /** \brief Align from an initial guess, see pcl::Registration::align. */
+  inline void
+  align(PointCloudSource& output, const Matrix4& guess)
+  {
+    converged_ = false;
+    solver_status_ = core::LmStatus::numerical_failure;
+    Registration::align(output, guess);
+  }
+
+  using Registration::getFitnessScore;
+  /** \brief Mean squared distance from the aligned source to the target, as
+   * pcl::Registration::getFitnessScore, through the fast kd-tree. */
+  double
+  getFitnessScore(double max_range = std::numeric_limits<double>::max());
+
+  // ---- gradients of the estimated pose (DESIGN §3-4; impl/wgicp_gradients.hpp)
+
+  /** \brief After align: compute the pose Jacobians by the implicit function
+   * theorem. Returns false with a PCL_ERROR naming the reason when the solve
+   * has not converged or the problem is ill-conditioned. */
+  bool
+  computeGradients();
+
+  /** \brief d xi / d w^A (6 x N, N = source cloud size; zero columns for
+   * points that did not take part). Valid after computeGradients(). */
+  inline const Eigen::MatrixXd&
+  getPoseJacobianSourceWeights() const
+  {
+    return jacobian_source_weights_;
+  }
+
+  /** \brief d xi / d w^B (6 x M, M = target cloud size). */
+  inline const Eigen::MatrixXd&
+  getPoseJacobianTargetWeights() const
+  {
+    return jacobian_target_weights_;
+  }
+
+  /** \brief d xi / d a (6 x 3N, x, y, z per source point, covariances held fixed). */
+  inline const Eigen::MatrixXd&
+  getPoseJacobianSourcePoints() const
+  {
+    return jacobian_source_points_;
+  }
+
+  /** \brief Gradients of a loss with respect to the weights. */
+  struct WeightGradients {
+    Eigen::VectorXd source;  ///< dL/dw^A, indexed like the source cloud
+    Eigen::VectorXd target;  ///< dL/dw^B, indexed like the target cloud
+    bool valid = false;      ///< false when the gradient is not available
+  };
+
+  /** \brief dL/dw for a loss with gradient dL_dT = dL/dT (4x4, entries of the
+   * final transformation), without forming the Jacobians. */
+  WeightGradients
+  backpropagate(const Eigen::Matrix4d& dL_dT);
+
+protected:
+  /** \brief The registration itself (called by align). */
+  void
+  computeTransformation(PointCloudSource& output, const Matrix4& guess) override;
+
+  /** \brief Fail the alignment: PCL_ERROR, not converged, finite final transform. */
+  void
+  fail(PointCloudSource& output, const Matrix4& guess, const char* reason);
+
+  /** \brief Refresh the cached points, trees, covariances and weights. */
+  bool
+  prepareSource(std::string& error);
+  bool
+  prepareTarget(std::string& error);
+
+  /** \brief The neighbour search over the active target points. */
+  core::NeighbourSearch
+  makeTargetSearch() const;
+
+  /** \brief Factor input over the cached arrays. */
+  core::FactorInput
+  factorInput() const;
+  core::FactorSettings
+  factorSettings() const;
+
+  int
+  effectiveThreads() const;
+
+  // pcl::GICP's parameters
+  int k_correspondences_ = 20;
+  double gicp_epsilon_ = 1e-3;
+  double rotation_epsilon_ = 2e-3;
+  int max_inner_iterations_ = 20;
+  double translation_gradient_tolerance_ = 1e-2;
+  double rotation_gradient_tolerance_ = 1e-2;
+  MatricesVectorPtr input_covariances_;
+  MatricesVectorPtr target_covariances_;
+  std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> mahalanobis_;
+
+  // Weighting, correspondences, threads
+  std::shared_ptr<const std::vector<float>> source_weights_user_;
+  std::shared_ptr<const std::vector<float>> target_weights_user_;
+  double rejection_ratio_ = 0.0;
+  int k_soft_ = 1;
+  double tau_ = 1.0;
+  unsigned int threads_ = 0;
+
+  // Caches, valid while the clouds are unchanged
+  core::KdTree::Points source_points_;  ///< all source points (NaN for invalid)
+  core::KdTree::Points target_points_;
+  std::unique_ptr<core::KdTree> source_tree_;        ///< over all finite source points
+  std::unique_ptr<core::KdTree> target_tree_;        ///< over all finite target points
+  std::unique_ptr<core::KdTree> target_active_tree_; ///< over the active targets (rejection)
+  bool source_dirty_ = true;
+  bool target_dirty_ = true;
+  std::vector<int> target_active_key_;  ///< the active set target_active_tree_ was built for
+  std::vector<double> source_weights_;  ///< effective weights, cloud-indexed
+  std::vector<double> target_weights_;
+  std::vector<int> active_source_;
+  std::vector<int> active_target_;
+  std::vector<char> target_is_active_;
+
+  // Results
+  Matrix6d final_hessian_ = Matrix6d::Zero();
+  core::LmStatus solver_status_ = core::LmStatus::numerical_failure;
+  Eigen::MatrixXd jacobian_source_weights_;
+  Eigen::MatrixXd jacobian_target_weights_;
+  Eigen::MatrixXd jacobian_source_points_;
+
+private:
+  typename LazyKdTree<PointTarget>::Ptr default_target_tree_;
+  typename LazyKdTree<PointSource>::Ptr default_source_tree_;
+};
+
+} // namespace pcl_wgicp
+
+#include <pcl_wgicp/impl/wgicp.hpp>
+#include <pcl_wgicp/impl/wgicp_gradients.hpp>
+
+#define PCL_WGICP_INSTANTIATE_ALL(MACRO)                                               \
+  MACRO(pcl::PointXYZ, float)                                                          \
+  MACRO(pcl::PointXYZ, double)                                                         \
+  MACRO(pcl::PointXYZI, float)                                                         \
+  MACRO(pcl::PointXYZI, double)                                                        \
+  MACRO(pcl::PointNormal, float)                                                       \
+  MACRO(pcl::PointNormal, double)                                                      \
+  MACRO(pcl_wgicp::PointXYZW, float)                                                   \
+  MACRO(pcl_wgicp::PointXYZW, double)                                                  \
+  MACRO(pcl_wgicp::PointXYZIW, float)                                                  \
+  MACRO(pcl_wgicp::PointXYZIW, double)
+
+#ifndef PCL_WGICP_COMPILING_INSTANTIATIONS
+// The common types are compiled into the library; do not instantiate them again.
+#define PCL_WGICP_EXTERN_WGICP(T, S)                                                   \
+  extern template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<T, T, S>;
+PCL_WGICP_INSTANTIATE_ALL(PCL_WGICP_EXTERN_WGICP)
+#undef PCL_WGICP_EXTERN_WGICP
+#endif

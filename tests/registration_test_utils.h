@@ -1,0 +1,81 @@
+// Small helpers shared by the registration tests: loading, downsampling, pose errors.
+#pragma once
+
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_cloud.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+namespace pcl_wgicp_test {
+
+template <typename PointT>
+typename pcl::PointCloud<PointT>::Ptr
+loadPcd(const std::string& path)
+{
+  typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
+  if (pcl::io::loadPCDFile(path, *cloud) != 0)
+    cloud->clear();
+  return cloud;
+}
+
+template <typename PointT>
+typename pcl::PointCloud<PointT>::Ptr
+voxelize(const typename pcl::PointCloud<PointT>::ConstPtr& cloud, float leaf)
+{
+  typename pcl::PointCloud<PointT>::Ptr out(new pcl::PointCloud<PointT>);
+  pcl::VoxelGrid<PointT> grid;
+  grid.setLeafSize(leaf, leaf, leaf);
+  grid.setInputCloud(cloud);
+  grid.filter(*out);
+  return out;
+}
+
+/** A 4x4 matrix from a text file of 16 (or 12) whitespace-separated numbers. */
+inline Eigen::Matrix4d
+readMatrix4(const std::string& path)
+{
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  std::ifstream in(path);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      if (!(in >> T(r, c)))
+        return T;
+  return T;
+}
+
+/** Translation error in metres between two poses. */
+inline double
+translationError(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B)
+{
+  return (A.topRightCorner<3, 1>() - B.topRightCorner<3, 1>()).norm();
+}
+
+/** Rotation error in degrees between two poses. */
+inline double
+rotationErrorDeg(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B)
+{
+  const Eigen::Matrix3d dR = A.topLeftCorner<3, 3>().transpose() * B.topLeftCorner<3, 3>();
+  const double c = std::max(-1.0, std::min(1.0, 0.5 * (dR.trace() - 1.0)));
+  return std::acos(c) * 180.0 / M_PI;
+}
+
+/** A rigid transform from Euler angles (degrees, Z-Y-X) and a translation (metres). */
+inline Eigen::Matrix4d
+makePose(double yaw_deg, double pitch_deg, double roll_deg, const Eigen::Vector3d& t)
+{
+  const double d = M_PI / 180.0;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(yaw_deg * d, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(pitch_deg * d, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(roll_deg * d, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  T.topRightCorner<3, 1>() = t;
+  return T;
+}
+
+} // namespace pcl_wgicp_test
