@@ -34,10 +34,11 @@ public:
 
   /** \brief Build over points; non-finite points are skipped (never returned).
    * \param[in] points the points, indexed 0..n-1
-   * \param[in] leaf_size maximum points per leaf (default 10)
+   * \param[in] leaf_size maximum points per leaf (default 16, the fastest for both
+   *            query kinds in bench/bench_nearest_neighbour.cpp)
    */
   void
-  build(const Points& points, int leaf_size = 10)
+  build(const Points& points, int leaf_size = 16)
   {
     points_.clear();
     original_.clear();
