@@ -27,10 +27,12 @@ set(PCL_WGICP_MODEL_INSTALL_DIR "${CMAKE_INSTALL_FULL_DATADIR}/pcl_wgicp/models"
 
 # Warnings for our own targets only.
 add_library(pcl_wgicp_warnings INTERFACE)
-# -Wno-array-bounds: GCC 12 reports a false positive inside Eigen's umeyama,
-# which PCL's ICP headers instantiate in every translation unit using them.
+# GCC 12 reports false positives inside Eigen: -Warray-bounds in umeyama (which PCL's ICP
+# headers instantiate in every translation unit using them) and -Wuse-after-free in
+# dynamic-size expressions.
 target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
-  $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds> $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds -Wno-use-after-free>
+  $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
 
 file(GLOB PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
