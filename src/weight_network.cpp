@@ -2,10 +2,15 @@
 
 #include <omp.h>
 
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
+#include <type_traits>
 
 namespace pcl_wgicp
 {
@@ -60,6 +65,211 @@ blockRange(Eigen::Index b, Eigen::Index block_size, Eigen::Index n)
   return { s, std::min(block_size, n - s) };
 }
 
+// ---------------------------------------------------------------- products
+//
+// Every layer is C = A op(B) (+ bias), A with contiguous columns. In float and on
+// CPUs with AVX-512 this runs a register-blocked kernel compiled for AVX-512 alone
+// (the rest of the library keeps the baseline ISA that PCL's binaries use, so no
+// Eigen type changes layout); elsewhere, and in double, it is Eigen's GEMM.
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define PCL_WGICP_HAVE_AVX512_KERNEL 1
+#endif
+
+#ifdef PCL_WGICP_HAVE_AVX512_KERNEL
+bool
+cpuHasAvx512()
+{
+  static const bool has = __builtin_cpu_supports("avx512f");
+  return has;
+}
+
+/** C[:, j] = sum_p A[:, p] B(p, j) (+ bias) for an m-row tile of MV 16-float vectors
+ * (the last one masked) and NR columns. B(p, j) = B[p * b_rs + j * b_cs]. */
+template <int MV, int NR>
+__attribute__((target("avx512f"))) inline void
+tileAvx512(int k,
+           const float* A,
+           int lda,
+           const float* B,
+           int b_rs,
+           int b_cs,
+           const float* bias,
+           float* C,
+           int ldc,
+           __mmask16 last)
+{
+  __m512 acc[NR][MV];
+  _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v)
+  {
+    const __mmask16 mask = v + 1 == MV ? last : __mmask16(0xffff);
+    const __m512 init
+        = bias ? _mm512_maskz_loadu_ps(mask, bias + 16 * v) : _mm512_setzero_ps();
+    _Pragma("GCC unroll 16") for (int j = 0; j < NR; ++j) acc[j][v] = init;
+  }
+  for (int p = 0; p < k; ++p) {
+    __m512 a[MV];
+    _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v) a[v]
+        = v + 1 == MV ? _mm512_maskz_loadu_ps(last, A + p * lda + 16 * v)
+                      : _mm512_loadu_ps(A + p * lda + 16 * v);
+    _Pragma("GCC unroll 16") for (int j = 0; j < NR; ++j)
+    {
+      const __m512 b = _mm512_set1_ps(B[p * b_rs + j * b_cs]);
+      _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v) acc[j][v]
+          = _mm512_fmadd_ps(a[v], b, acc[j][v]);
+    }
+  }
+  _Pragma("GCC unroll 16") for (int j = 0; j < NR; ++j)
+      _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v)
+  {
+    float* c = C + j * ldc + 16 * v;
+    if (v + 1 == MV)
+      _mm512_mask_storeu_ps(c, last, acc[j][v]);
+    else
+      _mm512_storeu_ps(c, acc[j][v]);
+  }
+}
+
+template <int MV>
+__attribute__((target("avx512f"))) void
+panelAvx512(int n,
+            int k,
+            const float* A,
+            int lda,
+            const float* B,
+            int b_rs,
+            int b_cs,
+            const float* bias,
+            float* C,
+            int ldc,
+            __mmask16 last)
+{
+  constexpr int NR = MV >= 3 ? 4 : 8;
+  int j = 0;
+  for (; j + NR <= n; j += NR)
+    tileAvx512<MV, NR>(
+        k, A, lda, B + j * b_cs, b_rs, b_cs, bias, C + j * ldc, ldc, last);
+  for (; j < n; ++j)
+    tileAvx512<MV, 1>(
+        k, A, lda, B + j * b_cs, b_rs, b_cs, bias, C + j * ldc, ldc, last);
+}
+
+/** C (m x n) = A (m x k) * B' (k x n) (+ bias), B'(p, j) = B[p * b_rs + j * b_cs]. */
+void
+productAvx512(int m,
+              int n,
+              int k,
+              const float* A,
+              int lda,
+              const float* B,
+              int b_rs,
+              int b_cs,
+              const float* bias,
+              float* C,
+              int ldc)
+{
+  for (int i = 0; i < m; i += 64) {
+    const int rows = std::min(64, m - i);
+    const int mv = (rows + 15) / 16;
+    const int tail = rows - 16 * (mv - 1);
+    const __mmask16 last
+        = static_cast<__mmask16>(tail == 16 ? 0xffff : (1u << tail) - 1u);
+    const float* a = A + i;
+    const float* bi = bias ? bias + i : nullptr;
+    float* c = C + i;
+    switch (mv) {
+    case 1:
+      panelAvx512<1>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      break;
+    case 2:
+      panelAvx512<2>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      break;
+    case 3:
+      panelAvx512<3>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      break;
+    default:
+      panelAvx512<4>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      break;
+    }
+  }
+}
+#endif
+
+#ifdef PCL_WGICP_HAVE_AVX512_KERNEL
+/** d[i] *= (a[i] > 0 ? 1 : slope) over one contiguous column of n values. */
+__attribute__((target("avx512f"))) void
+leakyBackwardAvx512(const float* a, float* d, int n, float slope)
+{
+  const __m512 s = _mm512_set1_ps(slope);
+  const __m512 zero = _mm512_setzero_ps();
+  for (int i = 0; i < n; i += 16) {
+    const __mmask16 m
+        = static_cast<__mmask16>(n - i >= 16 ? 0xffff : (1u << (n - i)) - 1u);
+    const __m512 av = _mm512_maskz_loadu_ps(m, a + i);
+    const __m512 dv = _mm512_maskz_loadu_ps(m, d + i);
+    const __mmask16 negative = _mm512_mask_cmp_ps_mask(m, av, zero, _CMP_LE_OQ);
+    _mm512_mask_storeu_ps(d + i, m, _mm512_mask_mul_ps(dv, negative, dv, s));
+  }
+}
+#endif
+
+/** dA <- dA * LReLU'(.) from the layer output A (nn::leakyReluBackward, vectorised). */
+template <typename Scalar>
+void
+leakyBackward(const Eigen::Ref<const Eigen::Matrix<Scalar, -1, -1>>& A,
+              Eigen::Ref<Eigen::Matrix<Scalar, -1, -1>> dA,
+              Scalar slope)
+{
+#ifdef PCL_WGICP_HAVE_AVX512_KERNEL
+  if constexpr (std::is_same<Scalar, float>::value) {
+    if (cpuHasAvx512()) {
+      for (Eigen::Index j = 0; j < A.cols(); ++j)
+        leakyBackwardAvx512(A.data() + j * A.outerStride(),
+                            dA.data() + j * dA.outerStride(),
+                            static_cast<int>(A.rows()),
+                            slope);
+      return;
+    }
+  }
+#endif
+  nn::leakyReluBackward<Scalar>(A, dA, slope);
+}
+
+/** C = A B + bias (transpose_b: C = A B^T + bias); bias may be null. */
+template <typename Scalar>
+void
+product(const Eigen::Ref<const Eigen::Matrix<Scalar, -1, -1>>& A,
+        const Eigen::Ref<const Eigen::Matrix<Scalar, -1, -1>>& B,
+        bool transpose_b,
+        const Scalar* bias,
+        Eigen::Ref<Eigen::Matrix<Scalar, -1, -1>> C)
+{
+#ifdef PCL_WGICP_HAVE_AVX512_KERNEL
+  if constexpr (std::is_same<Scalar, float>::value) {
+    if (cpuHasAvx512()) {
+      const int ldb = static_cast<int>(B.outerStride());
+      productAvx512(static_cast<int>(C.rows()),
+                    static_cast<int>(C.cols()),
+                    static_cast<int>(A.cols()),
+                    A.data(),
+                    static_cast<int>(A.outerStride()),
+                    B.data(),
+                    transpose_b ? ldb : 1,
+                    transpose_b ? 1 : ldb,
+                    bias,
+                    C.data(),
+                    static_cast<int>(C.outerStride()));
+      return;
+    }
+  }
+#endif
+  if (transpose_b)
+    C.noalias() = A * B.transpose();
+  else
+    C.noalias() = A * B;
+  if (bias)
+    C.colwise() += Eigen::Map<const Eigen::Matrix<Scalar, -1, 1>>(bias, C.rows());
+}
 } // namespace
 
 // ---------------------------------------------------------------- architecture
@@ -138,6 +348,7 @@ WeightNetwork<Scalar>::WeightNetwork(const NetworkArchitecture& architecture)
   input_inv_std_ = Vector::Ones(architecture_.input_dim);
   activations_.resize(architecture_.numLayers());
   deltas_.resize(architecture_.numLayers());
+  transposed_weights_.resize(architecture_.numLayers());
 }
 
 template <typename Scalar>
@@ -239,7 +450,6 @@ WeightNetwork<Scalar>::reserve(Eigen::Index n)
   for (int l = 0; l < layers; ++l)
     activations_[l].resize(architecture_.layerOutputSize(l), capacity_);
   block_max_.resize(c, blocks);
-  block_argmax_.resize(c, blocks);
   global_.resize(c);
   argmax_.resize(c);
   head_bias_.resize(architecture_.layerOutputSize(architecture_.numPointLayers()));
@@ -292,17 +502,22 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
       for (int l = 0; l < p; ++l) {
         auto out = activations_[l].middleCols(r.start, r.size);
         if (l == 0)
-          nn::linearForward<Scalar>(layerWeights(l), layerBias(l), z, out);
+          product<Scalar>(layerWeights(l), z, false, layerBias(l).data(), out);
         else
-          nn::linearForward<Scalar>(layerWeights(l),
-                                    layerBias(l),
-                                    activations_[l - 1].middleCols(r.start, r.size),
-                                    out);
+          product<Scalar>(layerWeights(l),
+                          activations_[l - 1].middleCols(r.start, r.size),
+                          false,
+                          layerBias(l).data(),
+                          out);
         nn::leakyRelu<Scalar>(out, slope);
       }
-      nn::maxPool<Scalar>(activations_[p - 1].middleCols(r.start, r.size),
-                          block_max_.col(b),
-                          block_argmax_.col(b));
+      // Per-block max with vectorised column maxima; the argmax is found later,
+      // only for the block that holds each channel's global max.
+      const auto local = activations_[p - 1].middleCols(r.start, r.size);
+      auto m = block_max_.col(b);
+      m = local.col(0);
+      for (Eigen::Index j = 1; j < r.size; ++j)
+        m = m.cwiseMax(local.col(j));
     };
 
     const auto head = [&](Eigen::Index b) {
@@ -310,14 +525,17 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
       for (int l = p; l < layers; ++l) {
         auto out = activations_[l].middleCols(r.start, r.size);
         if (l == p) {
-          out.noalias()
-              = localHeadWeights() * activations_[p - 1].middleCols(r.start, r.size);
-          out.colwise() += head_bias_;
+          product<Scalar>(localHeadWeights(),
+                          activations_[p - 1].middleCols(r.start, r.size),
+                          false,
+                          head_bias_.data(),
+                          out);
         } else
-          nn::linearForward<Scalar>(layerWeights(l),
-                                    layerBias(l),
-                                    activations_[l - 1].middleCols(r.start, r.size),
-                                    out);
+          product<Scalar>(layerWeights(l),
+                          activations_[l - 1].middleCols(r.start, r.size),
+                          false,
+                          layerBias(l).data(),
+                          out);
         if (l + 1 < layers)
           nn::leakyRelu<Scalar>(out, slope);
         else
@@ -331,15 +549,22 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
 
 #pragma omp single
     {
-      // Max is order-independent; ties go to the lowest point index.
+      // Max is order-independent; ties go to the lowest point index: the first
+      // block reaching the max, and in it the first point.
       global_ = block_max_.col(0);
-      argmax_ = block_argmax_.col(0);
       for (Eigen::Index b = 1; b < blocks; ++b)
-        for (Eigen::Index c = 0; c < global_.size(); ++c)
-          if (block_max_(c, b) > global_(c)) {
-            global_(c) = block_max_(c, b);
-            argmax_(c) = block_argmax_(c, b) + b * kBlockSize;
-          }
+        global_ = global_.cwiseMax(block_max_.col(b));
+      const auto& top = activations_[p - 1];
+      for (Eigen::Index c = 0; c < global_.size(); ++c) {
+        Eigen::Index b = 0;
+        while (b + 1 < blocks && !(block_max_(c, b) == global_(c)))
+          ++b;
+        const BlockRange r = blockRange(b, kBlockSize, n);
+        Eigen::Index j = r.start;
+        while (j + 1 < r.start + r.size && !(top(c, j) == global_(c)))
+          ++j;
+        argmax_(c) = j;
+      }
       // The global half of the head's first layer is the same for every point.
       head_bias_.noalias() = globalHeadWeights() * global_;
       head_bias_ += layerBias(p);
@@ -395,6 +620,10 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
     global_grad_.resize(c);
   }
 
+  // W^T of every layer, so that dX = W^T dY is a product with contiguous columns.
+  for (int l = 0; l < layers; ++l)
+    transposed_weights_[l] = layerWeights(l).transpose();
+
 #pragma omp parallel num_threads(resolvedThreads())
   {
     omp_set_num_threads(1);
@@ -422,19 +651,23 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
         const auto in = activations_[l - 1].middleCols(r.start, r.size);
         const auto d = deltas_[l].middleCols(r.start, r.size);
         auto d_in = deltas_[l - 1].middleCols(r.start, r.size);
-        nn::linearBackwardParameters<Scalar>(in, d, grad_w(b, l), grad_b(b, l));
-        nn::linearBackwardInput<Scalar>(layerWeights(l), d, d_in);
-        nn::leakyReluBackward<Scalar>(in, d_in, slope);
+        product<Scalar>(d, in, true, nullptr, grad_w(b, l));
+        grad_b(b, l).noalias() = d.rowwise().sum();
+        product<Scalar>(transposed_weights_[l], d, false, nullptr, d_in);
+        leakyBackward<Scalar>(in, d_in, slope);
       }
       const auto d = deltas_[p].middleCols(r.start, r.size);
       const auto local = activations_[p - 1].middleCols(r.start, r.size);
       auto gw = grad_w(b, p);
       auto gb = grad_b(b, p);
       gb.noalias() = d.rowwise().sum();
-      gw.leftCols(c).noalias() = d * local.transpose();
+      product<Scalar>(d, local, true, nullptr, gw.leftCols(c));
       gw.rightCols(c).noalias() = gb * global_.transpose();
-      local_grad_.middleCols(r.start, r.size).noalias()
-          = localHeadWeights().transpose() * d;
+      product<Scalar>(transposed_weights_[p].topRows(c),
+                      d,
+                      false,
+                      nullptr,
+                      local_grad_.middleCols(r.start, r.size));
       block_global_grad_.col(b).noalias() = globalHeadWeights().transpose() * gb;
     };
 
@@ -443,24 +676,26 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
       const BlockRange r = blockRange(b, kBlockSize, n);
       auto d_top = deltas_[p - 1].middleCols(r.start, r.size);
       d_top = local_grad_.middleCols(r.start, r.size);
-      nn::leakyReluBackward<Scalar>(
+      leakyBackward<Scalar>(
           activations_[p - 1].middleCols(r.start, r.size), d_top, slope);
       for (int l = p - 1; l >= 0; --l) {
         const auto d = deltas_[l].middleCols(r.start, r.size);
         if (l == 0) {
           const auto z = standardized_.middleCols(r.start, r.size);
-          nn::linearBackwardParameters<Scalar>(z, d, grad_w(b, 0), grad_b(b, 0));
+          product<Scalar>(d, z, true, nullptr, grad_w(b, 0));
+          grad_b(b, 0).noalias() = d.rowwise().sum();
           if (dL_dinputs) {
             auto dx = dL_dinputs->middleCols(r.start, r.size);
-            nn::linearBackwardInput<Scalar>(layerWeights(0), d, dx);
+            product<Scalar>(transposed_weights_[0], d, false, nullptr, dx);
             dx.array().colwise() *= input_inv_std_.array();
           }
         } else {
           const auto in = activations_[l - 1].middleCols(r.start, r.size);
           auto d_in = deltas_[l - 1].middleCols(r.start, r.size);
-          nn::linearBackwardParameters<Scalar>(in, d, grad_w(b, l), grad_b(b, l));
-          nn::linearBackwardInput<Scalar>(layerWeights(l), d, d_in);
-          nn::leakyReluBackward<Scalar>(in, d_in, slope);
+          product<Scalar>(d, in, true, nullptr, grad_w(b, l));
+          grad_b(b, l).noalias() = d.rowwise().sum();
+          product<Scalar>(transposed_weights_[l], d, false, nullptr, d_in);
+          leakyBackward<Scalar>(in, d_in, slope);
         }
       }
     };

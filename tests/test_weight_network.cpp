@@ -356,6 +356,24 @@ TEST(WeightNetwork, FloatMatchesDouble)
   EXPECT_LT(wd.maxCoeff(), 1.0 - 1e-4) << "the check needs unsaturated outputs";
 }
 
+TEST(WeightNetwork, FloatBackwardMatchesDouble)
+{
+  // The float path may run its own kernels: its gradients must agree with double's.
+  Problem p = makeProblem(NetworkArchitecture(), 3000, 16);
+  VectorXd wd, gd;
+  MatrixXd xd;
+  p.net.forward(p.inputs, wd);
+  p.net.backward(p.dL_dw, gd, &xd);
+  WeightNetwork<float> nf = p.net.cast<float>();
+  nf.setNumberOfThreads(2);
+  Eigen::VectorXf wf, gf;
+  Eigen::MatrixXf xf;
+  nf.forward(p.inputs.cast<float>(), wf);
+  nf.backward(p.dL_dw.cast<float>(), gf, &xf);
+  EXPECT_LE(relativeError(gf.cast<double>(), gd), 1e-4);
+  EXPECT_LE(relativeError(xf.cast<double>().reshaped(), xd.reshaped()), 1e-4);
+}
+
 TEST(WeightNetwork, IdenticalForOneAndTwoThreadsAndAcrossRuns)
 {
   Problem p = makeProblem(NetworkArchitecture(), 5000, 15);

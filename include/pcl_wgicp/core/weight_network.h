@@ -167,7 +167,14 @@ leakyReluBackward(const Eigen::Ref<const Eigen::Matrix<Scalar, -1, -1>>& A,
                   Eigen::Ref<Eigen::Matrix<Scalar, -1, -1>> dA,
                   Scalar slope)
 {
-  dA = (A.array() > Scalar(0)).select(dA.array(), slope * dA.array()).matrix();
+  // A plain loop per column: the compiler vectorises it (Eigen's select is scalar).
+  const Eigen::Index rows = A.rows();
+  for (Eigen::Index j = 0; j < A.cols(); ++j) {
+    const Scalar* a = A.data() + j * A.outerStride();
+    Scalar* d = dA.data() + j * dA.outerStride();
+    for (Eigen::Index i = 0; i < rows; ++i)
+      d[i] *= a[i] > Scalar(0) ? Scalar(1) : slope; // a blend, no branch
+  }
 }
 
 /** \brief In-place logistic sigmoid 1 / (1 + exp(-a)). */
@@ -368,16 +375,17 @@ private:
   bool has_forward_ = false;
   Matrix standardized_;             ///< D x N
   std::vector<Matrix> activations_; ///< per layer, out_l x N (last: the weights)
-  std::vector<Matrix> deltas_;      ///< per layer, dL/d(pre-activation), out_l x N
-  Vector global_;                   ///< C, the max-pooled feature
-  IndexVector argmax_;              ///< C, the point each channel came from
-  Matrix block_max_;                ///< C x blocks, per-block max-pool
-  Eigen::Matrix<Eigen::Index, -1, -1> block_argmax_; ///< C x blocks, its points
-  Vector head_bias_;         ///< W_global g + b of the head's first layer
-  Matrix local_grad_;        ///< C x N, dL/dh_i through the head
-  Matrix block_gradients_;   ///< P x blocks, one gradient slot per block
-  Matrix block_global_grad_; ///< C x blocks, dL/dg contribution per block
-  Vector global_grad_;       ///< C, dL/dg
+  std::vector<Matrix> deltas_;
+  std::vector<Matrix> transposed_weights_; ///< per layer, W^T (backward)      ///< per
+                                           ///< layer, dL/d(pre-activation), out_l x N
+  Vector global_;                          ///< C, the max-pooled feature
+  IndexVector argmax_;                     ///< C, the point each channel came from
+  Matrix block_max_;                       ///< C x blocks, per-block max-pool
+  Vector head_bias_;                       ///< W_global g + b of the head's first layer
+  Matrix local_grad_;                      ///< C x N, dL/dh_i through the head
+  Matrix block_gradients_;                 ///< P x blocks, one gradient slot per block
+  Matrix block_global_grad_;               ///< C x blocks, dL/dg contribution per block
+  Vector global_grad_;                     ///< C, dL/dg
 };
 
 /** \brief Adam optimiser settings (Kingma and Ba's defaults). */

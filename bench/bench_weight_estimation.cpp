@@ -1,0 +1,124 @@
+// The whole PointWeightEstimation (kd-tree, k = 20 covariances, features, network)
+// against pcl::NormalEstimation with k = 20 on the same 10k-point lidar cloud.
+// Target: PointWeightEstimation <= 0.5x NormalEstimation.
+//
+// The cloud is every 12th point of the real KITTI scan
+// $PCL_WGICP_DATA_DIR/kitti_bin_frames/000000.bin (10k points); without the data
+// a synthetic street of 10k points stands in (the output says which).
+#include <pcl_wgicp/point_weight_estimation.h>
+
+#include <benchmark/benchmark.h>
+#include <pcl/features/normal_3d.h>
+#include <pcl/search/kdtree.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace
+{
+
+constexpr std::size_t kPoints = 10000;
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr
+loadCloud(std::string& label)
+{
+  const char* env = std::getenv("PCL_WGICP_DATA_DIR");
+  const std::filesystem::path path
+      = std::filesystem::path(env ? env : PCL_WGICP_DATA_DIR)
+        / "kitti_bin_frames/000000.bin";
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  std::ifstream in(path, std::ios::binary);
+  std::vector<float> raw;
+  if (in) {
+    raw.assign(std::filesystem::file_size(path) / sizeof(float), 0.0f);
+    in.read(reinterpret_cast<char*>(raw.data()),
+            static_cast<std::streamsize>(raw.size() * sizeof(float)));
+  }
+  const std::size_t total = raw.size() / 4;
+  if (total >= kPoints) {
+    const std::size_t stride = total / kPoints;
+    for (std::size_t i = 0; i < kPoints; ++i)
+      cloud->push_back(pcl::PointXYZ(
+          raw[4 * i * stride], raw[4 * i * stride + 1], raw[4 * i * stride + 2]));
+    label = "kitti_bin_frames/000000.bin, every " + std::to_string(stride) + "th point";
+    return cloud;
+  }
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (std::size_t i = 0; i < kPoints; ++i) {
+    if (i % 3 == 0) // wall
+      cloud->push_back(pcl::PointXYZ(8.0f, 20.0f * u(rng), 2.0f * u(rng)));
+    else // ground
+      cloud->push_back(pcl::PointXYZ(30.0f * u(rng), 30.0f * u(rng), -1.7f));
+  }
+  label = "synthetic street (data not found at " + path.string() + ")";
+  return cloud;
+}
+
+const pcl::PointCloud<pcl::PointXYZ>::Ptr&
+cloud()
+{
+  static std::string label;
+  static const pcl::PointCloud<pcl::PointXYZ>::Ptr c = loadCloud(label);
+  static const bool printed = [] {
+    std::fprintf(stderr, "cloud: %zu points from %s\n", c->size(), label.c_str());
+    return true;
+  }();
+  (void)printed;
+  return c;
+}
+
+pcl_wgicp::core::Model
+benchModel()
+{
+  pcl_wgicp::core::WeightNetwork<double> net;
+  net.initialize(7);
+  return pcl_wgicp::core::makeModel(net, pcl_wgicp::core::pointFeatureNames(false));
+}
+
+void
+BM_PointWeightEstimation(benchmark::State& state)
+{
+  pcl_wgicp::PointWeightEstimation<pcl::PointXYZ> est;
+  est.setModel(benchModel());
+  est.setKSearch(20);
+  est.setNumberOfThreads(static_cast<unsigned>(state.range(0)));
+  est.setInputCloud(cloud());
+  pcl::PointCloud<pcl_wgicp::PointWeight> out;
+  est.compute(out); // warm-up
+  for (auto _ : state) {
+    est.compute(out); // builds its kd-tree every time
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
+}
+BENCHMARK(BM_PointWeightEstimation)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+void
+BM_PclNormalEstimationK20(benchmark::State& state)
+{
+  pcl::PointCloud<pcl::Normal> normals;
+  for (auto _ : state) {
+    // A fresh estimator and tree per cloud, as PointWeightEstimation builds its own.
+    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+    ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(
+        new pcl::search::KdTree<pcl::PointXYZ>));
+    ne.setKSearch(20);
+    ne.setInputCloud(cloud());
+    ne.compute(normals);
+    benchmark::DoNotOptimize(normals.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
+}
+BENCHMARK(BM_PclNormalEstimationK20)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+} // namespace
+
+BENCHMARK_MAIN();
