@@ -44,6 +44,7 @@ BENCHMARK(BM_WeightNetworkForward)
     ->ArgName("threads")
     ->Arg(1)
     ->Arg(2)
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 void
@@ -70,6 +71,7 @@ BENCHMARK(BM_WeightNetworkBackward)
     ->Args({ 1, 0 })
     ->Args({ 2, 0 })
     ->Args({ 2, 1 })
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 } // namespace
