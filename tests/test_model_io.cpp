@@ -339,3 +339,28 @@ TEST(ModelIO, MissingFileAndBadFeatureNames)
   model.feature_names.pop_back();
   EXPECT_THROW(writeModelToBuffer(model), ModelError);
 }
+
+TEST(ModelIO, LayoutMatchesDocsModelFormat)
+{
+  // The worked numbers in docs/MODEL_FORMAT.md, for the default architecture.
+  Model model = makeTestModel();
+  model.description.clear();
+  std::vector<std::uint8_t> bytes = writeModelToBuffer(model);
+  ASSERT_EQ(bytes.size(), 32u + 103302u);
+  EXPECT_EQ(std::string(bytes.begin(), bytes.begin() + 8), "WGICPNET");
+  EXPECT_EQ(bytes[8], 1);
+  std::uint64_t payload = 0;
+  for (int i = 0; i < 8; ++i)
+    payload |= static_cast<std::uint64_t>(bytes[16 + i]) << (8 * i);
+  EXPECT_EQ(payload, 103302u);
+  EXPECT_EQ(findString(bytes, "point.1.weight") + 14 + 4, 3262u);
+  // head.1.weight [5, 7] is stored row-major at 88955.
+  double v;
+  std::memcpy(&v, bytes.data() + 88955, sizeof v);
+  const NetworkArchitecture& arch = model.architecture;
+  EXPECT_EQ(v, model.parameters(arch.weightOffset(3) + 5 + 7 * 32));
+  // Truncation example: half the payload.
+  expectError({ bytes.begin(), bytes.begin() + 32 + 51617 },
+              { "declares a 103302-byte payload but only 51617 bytes follow it" },
+              51649);
+}
