@@ -1,0 +1,596 @@
+/*
+ * wgicp_odometry — frame-to-frame lidar odometry over a sequence with the weighted GICP.
+ *
+ *   wgicp_odometry <sequence folder> [-voxel 0.5] [-model <file>] [-rejection 0.2] [-compare] -out run
+ *
+ * The sequence is a folder of PCD files (sorted by name) or a KITTI velodyne/ folder. Each frame is
+ * voxel-downsampled and registered to the previous one, starting from a constant-velocity guess.
+ * The covariances computed for a frame as source are handed to the next alignment as target
+ * covariances, so every cloud's neighbourhoods are computed once. With -model, per-point weights
+ * come from pcl_wgicp::PointWeightEstimation (which also provides the covariances).
+ *
+ * With reference poses (-poses, or poses.txt / poses_reference.txt next to the frames) it reports
+ * per-frame relative pose errors, KITTI t_rel / r_rel (or, for sequences shorter than 100 m, the
+ * same definition over 5…50 m segments) and the ATE. -out writes, per method, KITTI poses and a
+ * per-frame CSV, and one top-view picture of all trajectories (trajectory.png).
+ */
+// GCC 12 at -O3 reports a false -Warray-bounds inside Eigen's SSE loads when PCL's own GICP
+// (its SVD transformation estimation) is instantiated here; it is not in this program's code.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+#include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/io/sequence.h>
+#include <pcl_wgicp/point_weight_estimation.h>
+#include <pcl_wgicp/wgicp.h>
+
+#include <pcl/console/parse.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/registration/gicp.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using Cloud = pcl::PointCloud<pcl::PointXYZI>;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+[[noreturn]] void
+failWith(const std::string& message)
+{
+  std::fprintf(stderr, "wgicp_odometry: %s\n", message.c_str());
+  std::exit(1);
+}
+
+double
+msSince(Clock::time_point start)
+{
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void
+printHelp(const char* program)
+{
+  std::printf(
+      "Usage: %s <sequence folder> [options]\n"
+      "Frame-to-frame odometry with pcl_wgicp::WeightedGeneralizedIterativeClosestPoint.\n"
+      "  <sequence folder>     PCD files (sorted by name) or a KITTI velodyne/ folder of .bin scans\n"
+      "  -voxel <m>            voxel size of the downsampling (default 0.5)\n"
+      "  -model <file|name>    weight the points with this weight-network model\n"
+      "  -rejection <r>        drop the fraction r of lowest-weighted points (needs -model; default 0)\n"
+      "  -kd <k>               target neighbours per point: 1 = hard GICP (default), >= 2 soft\n"
+      "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
+      "  -threads <n>          threads (default: all cores)\n"
+      "  -poses <file>         reference poses, KITTI format in frame 0's lidar coordinates\n"
+      "                        (default: poses.txt or poses_reference.txt beside the frames)\n"
+      "  -max_frames <n>       use only the first n frames\n"
+      "  -compare              also run pcl::GeneralizedIterativeClosestPoint (and, with -model,\n"
+      "                        our registration without weights) on the same frames\n"
+      "  -out <folder>         write <method>_poses.txt, <method>_frames.csv and trajectory.png\n"
+      "  -h                    this help\n",
+      program);
+}
+
+// ---- a tiny PNG writer: stored (uncompressed) deflate blocks, crc32 and adler32 ---------------
+
+class Image {
+public:
+  Image(int width, int height) : width_(width), height_(height), rgb_(3u * width * height, 255) {}
+
+  void
+  set(int x, int y, const std::array<std::uint8_t, 3>& c)
+  {
+    if (x < 0 || y < 0 || x >= width_ || y >= height_)
+      return;
+    std::copy(c.begin(), c.end(), rgb_.begin() + 3 * (static_cast<std::size_t>(y) * width_ + x));
+  }
+
+  void
+  dot(int x, int y, int radius, const std::array<std::uint8_t, 3>& c)
+  {
+    for (int dy = -radius; dy <= radius; ++dy)
+      for (int dx = -radius; dx <= radius; ++dx)
+        if (dx * dx + dy * dy <= radius * radius)
+          set(x + dx, y + dy, c);
+  }
+
+  void
+  line(double x0, double y0, double x1, double y1, int radius, const std::array<std::uint8_t, 3>& c)
+  {
+    const int steps = 1 + static_cast<int>(std::max(std::abs(x1 - x0), std::abs(y1 - y0)));
+    for (int k = 0; k <= steps; ++k) {
+      const double f = static_cast<double>(k) / steps;
+      dot(static_cast<int>(std::lround(x0 + f * (x1 - x0))), static_cast<int>(std::lround(y0 + f * (y1 - y0))),
+          radius, c);
+    }
+  }
+
+  void
+  save(const std::string& path) const
+  {
+    std::vector<std::uint8_t> raw; // filter byte 0 + one row
+    raw.reserve((3u * width_ + 1) * height_);
+    for (int y = 0; y < height_; ++y) {
+      raw.push_back(0);
+      raw.insert(raw.end(), rgb_.begin() + 3 * static_cast<std::size_t>(y) * width_,
+                 rgb_.begin() + 3 * static_cast<std::size_t>(y + 1) * width_);
+    }
+    std::vector<std::uint8_t> z = {0x78, 0x01}; // zlib header, no compression
+    for (std::size_t pos = 0; pos < raw.size() || pos == 0; pos += 65535) {
+      const std::size_t n = std::min<std::size_t>(65535, raw.size() - pos);
+      const bool last = pos + n >= raw.size();
+      z.push_back(last ? 1 : 0);
+      z.push_back(n & 0xff);
+      z.push_back((n >> 8) & 0xff);
+      z.push_back(~n & 0xff);
+      z.push_back((~n >> 8) & 0xff);
+      z.insert(z.end(), raw.begin() + pos, raw.begin() + pos + n);
+      if (last)
+        break;
+    }
+    std::uint32_t a = 1, b = 0;
+    for (const std::uint8_t v : raw) {
+      a = (a + v) % 65521;
+      b = (b + a) % 65521;
+    }
+    appendBE(z, (b << 16) | a);
+
+    std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    std::vector<std::uint8_t> header;
+    appendBE(header, static_cast<std::uint32_t>(width_));
+    appendBE(header, static_cast<std::uint32_t>(height_));
+    header.insert(header.end(), {8, 2, 0, 0, 0}); // 8-bit RGB
+    chunk(png, "IHDR", header);
+    chunk(png, "IDAT", z);
+    chunk(png, "IEND", {});
+    std::ofstream out(path, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+    if (!out)
+      throw pcl_wgicp::SequenceError(path + ": write error");
+  }
+
+private:
+  static void
+  appendBE(std::vector<std::uint8_t>& v, std::uint32_t x)
+  {
+    for (int s = 24; s >= 0; s -= 8)
+      v.push_back(static_cast<std::uint8_t>(x >> s));
+  }
+
+  static std::uint32_t
+  crc32(const std::vector<std::uint8_t>& data)
+  {
+    static std::array<std::uint32_t, 256> table = [] {
+      std::array<std::uint32_t, 256> t{};
+      for (std::uint32_t n = 0; n < 256; ++n) {
+        std::uint32_t c = n;
+        for (int k = 0; k < 8; ++k)
+          c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+        t[n] = c;
+      }
+      return t;
+    }();
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (const std::uint8_t v : data)
+      c = table[(c ^ v) & 0xff] ^ (c >> 8);
+    return c ^ 0xFFFFFFFFu;
+  }
+
+  static void
+  chunk(std::vector<std::uint8_t>& png, const char* type, const std::vector<std::uint8_t>& data)
+  {
+    appendBE(png, static_cast<std::uint32_t>(data.size()));
+    std::vector<std::uint8_t> typed(type, type + 4);
+    typed.insert(typed.end(), data.begin(), data.end());
+    png.insert(png.end(), typed.begin(), typed.end());
+    appendBE(png, crc32(typed));
+  }
+
+  int width_, height_;
+  std::vector<std::uint8_t> rgb_;
+};
+
+// ---- odometry ----------------------------------------------------------------------------------
+
+struct FrameRecord {
+  bool converged = true;
+  std::size_t points = 0;
+  double ms_pre = 0.0, ms_inference = 0.0, ms_align = 0.0;
+};
+
+/** One registration method running its own odometry over the frames. */
+struct Method {
+  std::string name;
+  std::array<std::uint8_t, 3> colour;
+  /** Align source to target from a guess; fills timing and convergence; returns T_target_source. */
+  std::function<Eigen::Matrix4d(const Cloud::Ptr& source, bool first, const Eigen::Matrix4d& guess,
+                                FrameRecord& record)>
+      step;
+  pcl_wgicp::PoseVector poses;
+  std::vector<FrameRecord> records;
+  Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
+};
+
+/** Our registration; with an estimator the points are weighted. */
+std::function<Eigen::Matrix4d(const Cloud::Ptr&, bool, const Eigen::Matrix4d&, FrameRecord&)>
+makeWgicpStep(const std::string& model, double rejection, int kd, double max_corr, int threads)
+{
+  using Reg = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI>;
+  using Estimator = pcl_wgicp::PointWeightEstimation<pcl::PointXYZI>;
+  struct State {
+    Reg reg;
+    std::unique_ptr<Estimator> estimator;
+    Cloud::Ptr previous;
+    Reg::MatricesVectorPtr previous_covariances;
+    pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr previous_weights;
+  };
+  auto state = std::make_shared<State>();
+  state->reg.setNumberOfThreads(static_cast<unsigned int>(threads));
+  state->reg.setMaxCorrespondenceDistance(max_corr);
+  state->reg.setSoftCorrespondences(kd);
+  state->reg.setRejectionRatio(rejection);
+  if (!model.empty()) {
+    state->estimator.reset(new Estimator);
+    state->estimator->setModel(model);
+    state->estimator->setNumberOfThreads(static_cast<unsigned int>(threads));
+  }
+  return [state](const Cloud::Ptr& source, bool first, const Eigen::Matrix4d& guess, FrameRecord& record) {
+    Reg::MatricesVectorPtr covariances;
+    pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr weights;
+    if (state->estimator) {
+      const auto t = Clock::now();
+      weights.reset(new pcl::PointCloud<pcl_wgicp::PointWeight>);
+      state->estimator->setInputCloud(source);
+      state->estimator->compute(*weights);
+      covariances = state->estimator->getCovariances();
+      record.ms_inference = msSince(t);
+    }
+    Eigen::Matrix4d result = Eigen::Matrix4d::Identity();
+    if (!first) {
+      const auto t = Clock::now();
+      state->reg.setInputSource(source);
+      if (covariances)
+        state->reg.setSourceCovariances(covariances);
+      if (weights)
+        state->reg.setSourceWeights(weights);
+      state->reg.setInputTarget(state->previous);
+      if (state->previous_covariances)
+        state->reg.setTargetCovariances(state->previous_covariances);
+      if (state->previous_weights)
+        state->reg.setTargetWeights(state->previous_weights);
+      Cloud aligned;
+      state->reg.align(aligned, guess.cast<float>());
+      record.converged = state->reg.hasConverged();
+      result = state->reg.getFinalTransformation().cast<double>();
+      covariances = state->reg.getSourceCovariances(); // the next frame's target covariances
+      record.ms_align = msSince(t);
+    }
+    state->previous = source;
+    state->previous_covariances = covariances;
+    state->previous_weights = weights;
+    return result;
+  };
+}
+
+/** pcl::GeneralizedIterativeClosestPoint as users run it (covariances computed every time). */
+std::function<Eigen::Matrix4d(const Cloud::Ptr&, bool, const Eigen::Matrix4d&, FrameRecord&)>
+makePclGicpStep(double max_corr)
+{
+  struct State {
+    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI> reg;
+    Cloud::Ptr previous;
+  };
+  auto state = std::make_shared<State>();
+  state->reg.setMaxCorrespondenceDistance(max_corr);
+  return [state](const Cloud::Ptr& source, bool first, const Eigen::Matrix4d& guess, FrameRecord& record) {
+    Eigen::Matrix4d result = Eigen::Matrix4d::Identity();
+    if (!first) {
+      const auto t = Clock::now();
+      state->reg.setInputSource(source);
+      state->reg.setInputTarget(state->previous);
+      Cloud aligned;
+      state->reg.align(aligned, guess.cast<float>());
+      record.converged = state->reg.hasConverged();
+      result = state->reg.getFinalTransformation().cast<double>();
+      record.ms_align = msSince(t);
+    }
+    state->previous = source;
+    return result;
+  };
+}
+
+void
+showProgress(std::size_t done, std::size_t total, double ms_per_frame)
+{
+  const int width = 40;
+  const int filled = static_cast<int>(width * done / std::max<std::size_t>(total, 1));
+  std::fprintf(stderr, "\r[%s%s] %zu/%zu frames, %.0f ms/frame ", std::string(filled, '#').c_str(),
+               std::string(width - filled, ' ').c_str(), done, total, ms_per_frame);
+  if (done == total)
+    std::fprintf(stderr, "\n");
+  std::fflush(stderr);
+}
+
+void
+writeCsv(const std::string& path, const Method& m, const pcl_wgicp::LidarSequence& sequence,
+         const pcl_wgicp::RelativePoseErrors* rpe, const std::vector<double>& ms_load)
+{
+  std::ofstream out(path);
+  out << "frame,file,tx,ty,tz,converged,rpe_t_m,rpe_r_deg,points_voxel,ms_load,ms_preprocessing,"
+         "ms_inference,ms_alignment\n";
+  char line[512];
+  for (std::size_t i = 0; i < m.poses.size(); ++i) {
+    const FrameRecord& r = m.records[i];
+    const double rt = rpe && i > 0 ? rpe->translation_m[i - 1] : std::nan("");
+    const double rr = rpe && i > 0 ? rpe->rotation_deg[i - 1] : std::nan("");
+    std::snprintf(line, sizeof(line), "%zu,%s,%.6f,%.6f,%.6f,%d,%.6f,%.6f,%zu,%.3f,%.3f,%.3f,%.3f\n", i,
+                  fs::path(sequence.getFramePaths()[i]).filename().string().c_str(), m.poses[i](0, 3),
+                  m.poses[i](1, 3), m.poses[i](2, 3), r.converged ? 1 : 0, rt, rr, r.points, ms_load[i],
+                  r.ms_pre, r.ms_inference, r.ms_align);
+    out << line;
+  }
+  if (!out)
+    throw pcl_wgicp::SequenceError(path + ": write error");
+}
+
+void
+drawTrajectories(const std::string& path, const std::vector<Method>& methods, const pcl_wgicp::PoseVector* reference)
+{
+  double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
+  auto extend = [&](const pcl_wgicp::PoseVector& poses) {
+    for (const auto& T : poses) {
+      min_x = std::min(min_x, T(0, 3));
+      max_x = std::max(max_x, T(0, 3));
+      min_y = std::min(min_y, T(1, 3));
+      max_y = std::max(max_y, T(1, 3));
+    }
+  };
+  for (const Method& m : methods)
+    extend(m.poses);
+  if (reference)
+    extend(*reference);
+  const int size = 900, margin = 40;
+  const double span = std::max({max_x - min_x, max_y - min_y, 1.0});
+  const double scale = (size - 2 * margin) / span;
+  const double cx = 0.5 * (min_x + max_x), cy = 0.5 * (min_y + max_y);
+  auto px = [&](double x) { return 0.5 * size + (x - cx) * scale; };
+  auto py = [&](double y) { return 0.5 * size - (y - cy) * scale; }; // top view: lidar y is left/up
+  Image image(size, size);
+  // Grid every 10 m (every 100 m darker) when it is not too dense.
+  for (const double step : {10.0, 100.0}) {
+    if (step * scale < 8.0)
+      continue;
+    const std::uint8_t g = step > 50.0 ? 200 : 235;
+    for (double x = std::floor((cx - span) / step) * step; x <= cx + span; x += step)
+      for (int y = 0; y < size; ++y)
+        image.set(static_cast<int>(std::lround(px(x))), y, {g, g, g});
+    for (double y = std::floor((cy - span) / step) * step; y <= cy + span; y += step)
+      for (int x = 0; x < size; ++x)
+        image.set(x, static_cast<int>(std::lround(py(y))), {g, g, g});
+  }
+  auto draw = [&](const pcl_wgicp::PoseVector& poses, const std::array<std::uint8_t, 3>& c, int radius) {
+    for (std::size_t i = 1; i < poses.size(); ++i)
+      image.line(px(poses[i - 1](0, 3)), py(poses[i - 1](1, 3)), px(poses[i](0, 3)), py(poses[i](1, 3)), radius, c);
+  };
+  if (reference)
+    draw(*reference, {0, 0, 0}, 2);
+  for (const Method& m : methods)
+    draw(m.poses, m.colour, 1);
+  image.dot(static_cast<int>(px(0.0)), static_cast<int>(py(0.0)), 5, {0, 160, 0});
+  image.save(path);
+}
+
+std::string
+formatValue(double v, const char* format)
+{
+  if (!std::isfinite(v))
+    return "n/a";
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), format, v);
+  return buffer;
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  if (argc < 2 || pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+    printHelp(argv[0]);
+    return argc < 2 ? 1 : 0;
+  }
+  try {
+    const std::string folder = argv[1];
+    if (!folder.empty() && folder[0] == '-')
+      failWith("the first argument must be the sequence folder (see -h)");
+    double voxel = 0.5, rejection = 0.0, max_corr = 1.5;
+    int kd = 1, threads = 0, max_frames = 0;
+    std::string model, poses_path, out;
+    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
+    pcl::console::parse_argument(argc, argv, "-rejection", rejection);
+    pcl::console::parse_argument(argc, argv, "-max_corr", max_corr);
+    pcl::console::parse_argument(argc, argv, "-kd", kd);
+    pcl::console::parse_argument(argc, argv, "-threads", threads);
+    pcl::console::parse_argument(argc, argv, "-max_frames", max_frames);
+    pcl::console::parse_argument(argc, argv, "-model", model);
+    pcl::console::parse_argument(argc, argv, "-poses", poses_path);
+    pcl::console::parse_argument(argc, argv, "-out", out);
+    const bool compare = pcl::console::find_switch(argc, argv, "-compare");
+    if (!(voxel > 0.0 && voxel <= 10.0))
+      failWith("-voxel must be in (0, 10] m");
+    if (!(rejection >= 0.0 && rejection < 1.0))
+      failWith("-rejection must be in [0, 1)");
+    if (rejection > 0.0 && model.empty())
+      failWith("-rejection needs -model (without weights every point weighs 1)");
+    if (kd < 1 || kd > 32)
+      failWith("-kd must be between 1 and 32");
+    if (!(max_corr > 0.0))
+      failWith("-max_corr must be positive");
+    if (threads < 0 || max_frames < 0)
+      failWith("-threads and -max_frames must not be negative");
+    if (threads == 0)
+      threads = omp_get_max_threads();
+    omp_set_num_threads(threads);
+
+    const pcl_wgicp::LidarSequence sequence(folder);
+    std::size_t n = sequence.size();
+    if (max_frames > 0)
+      n = std::min<std::size_t>(n, static_cast<std::size_t>(max_frames));
+    if (n < 2)
+      failWith(sequence.getFolder() + " has fewer than 2 frames to register");
+
+    if (poses_path.empty())
+      for (const fs::path& dir : {fs::path(folder), fs::path(sequence.getFolder()).parent_path()})
+        for (const char* name : {"poses.txt", "poses_reference.txt"})
+          if (poses_path.empty() && fs::exists(dir / name))
+            poses_path = (dir / name).string();
+    std::unique_ptr<pcl_wgicp::PoseVector> reference;
+    if (!poses_path.empty()) {
+      reference.reset(new pcl_wgicp::PoseVector(pcl_wgicp::loadKittiPoses(poses_path)));
+      if (reference->size() < n)
+        failWith(poses_path + " has " + std::to_string(reference->size()) + " poses for " +
+                 std::to_string(n) + " frames");
+      reference->resize(n);
+      // Express the reference in the first processed frame's coordinates.
+      const Eigen::Matrix4d first_inverse = reference->front().inverse();
+      for (Eigen::Matrix4d& T : *reference)
+        T = first_inverse * T;
+    }
+
+    std::vector<Method> methods;
+    methods.push_back({model.empty() ? "wgicp" : "wgicp_weighted", {30, 90, 220},
+                       makeWgicpStep(model, rejection, kd, max_corr, threads), {}, {}, Eigen::Matrix4d::Identity()});
+    if (compare) {
+      methods.push_back({"pcl_gicp", {220, 40, 40}, makePclGicpStep(max_corr), {}, {}, Eigen::Matrix4d::Identity()});
+      if (!model.empty())
+        methods.push_back({"wgicp_unweighted", {20, 170, 60}, makeWgicpStep("", 0.0, kd, max_corr, threads), {},
+                           {}, Eigen::Matrix4d::Identity()});
+    }
+    std::printf("sequence: %s (%zu of %zu frames, %s)\n", sequence.getFolder().c_str(), n, sequence.size(),
+                sequence.getFormat() == pcl_wgicp::LidarSequence::Format::PCD ? "PCD" : "KITTI .bin");
+    std::printf("reference poses: %s\n", poses_path.empty() ? "none" : poses_path.c_str());
+    std::printf("voxel %.2f m, max correspondence %.2f m, k_d %d, %s, threads %d\n", voxel, max_corr, kd,
+                model.empty() ? "no weights" : ("model " + model + ", rejection " + std::to_string(rejection)).c_str(),
+                threads);
+
+    std::vector<double> ms_load(n);
+    double ms_total = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto frame_start = Clock::now();
+      auto t = Clock::now();
+      const Cloud::Ptr cloud = sequence.load(i);
+      ms_load[i] = msSince(t);
+      t = Clock::now();
+      Cloud::Ptr down(new Cloud);
+      pcl::VoxelGrid<pcl::PointXYZI> grid;
+      grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
+      grid.setInputCloud(cloud);
+      grid.filter(*down);
+      const double ms_pre = msSince(t);
+      if (down->size() < 30)
+        failWith(sequence.getFramePaths()[i] + ": only " + std::to_string(down->size()) +
+                 " points after voxel downsampling; use a smaller -voxel");
+      for (Method& m : methods) {
+        FrameRecord record;
+        record.points = down->size();
+        record.ms_pre = ms_pre;
+        const Eigen::Matrix4d relative = m.step(down, i == 0, m.velocity, record);
+        if (i == 0)
+          m.poses.push_back(Eigen::Matrix4d::Identity());
+        else {
+          m.poses.push_back(m.poses.back() * relative);
+          m.velocity = relative; // constant-velocity guess for the next frame
+        }
+        m.records.push_back(record);
+      }
+      ms_total += msSince(frame_start);
+      showProgress(i + 1, n, ms_total / static_cast<double>(i + 1));
+    }
+
+    // ---- report ----
+    std::printf("\n%-18s %6s %9s %9s %9s %9s %10s %10s %8s %7s %7s %7s %7s\n", "method", "frames", "rpe_t_cm",
+                "rpe_t_med", "rpe_r_deg", "rpe_r_med", "t_rel_%", "r_rel_d100", "ate_m", "ms_pre", "ms_inf",
+                "ms_aln", "ms_tot");
+    std::string drift_label = "KITTI 100-800 m";
+    for (const Method& m : methods) {
+      pcl_wgicp::ErrorSummary st, sr;
+      pcl_wgicp::DriftMetrics drift;
+      double ate = std::nan("");
+      st.mean = st.median = sr.mean = sr.median = std::nan("");
+      drift.translation_percent = drift.rotation_deg_per_100m = std::nan("");
+      if (reference) {
+        const auto rpe = pcl_wgicp::computeRelativePoseErrors(*reference, m.poses);
+        st = pcl_wgicp::summarizeErrors(rpe.translation_m);
+        sr = pcl_wgicp::summarizeErrors(rpe.rotation_deg);
+        drift = pcl_wgicp::computeKittiDrift(*reference, m.poses);
+        if (drift.num_segments == 0) {
+          drift = pcl_wgicp::computeSegmentDrift(*reference, m.poses, pcl_wgicp::shortSegmentLengths());
+          drift_label = "short segments 5-50 m";
+        }
+        ate = pcl_wgicp::computeAbsoluteTrajectoryError(*reference, m.poses, pcl_wgicp::AteAlignment::RIGID);
+      }
+      double pre = 0, inf = 0, aln = 0;
+      std::size_t failed = 0;
+      for (const FrameRecord& r : m.records) {
+        pre += r.ms_pre;
+        inf += r.ms_inference;
+        aln += r.ms_align;
+        failed += r.converged ? 0 : 1;
+      }
+      const double k = static_cast<double>(m.records.size());
+      std::printf("%-18s %6zu %9s %9s %9s %9s %10s %10s %8s %7.1f %7.1f %7.1f %7.1f%s\n", m.name.c_str(),
+                  m.poses.size(), formatValue(100.0 * st.mean, "%.2f").c_str(),
+                  formatValue(100.0 * st.median, "%.2f").c_str(), formatValue(sr.mean, "%.3f").c_str(),
+                  formatValue(sr.median, "%.3f").c_str(), formatValue(drift.translation_percent, "%.2f").c_str(),
+                  formatValue(drift.rotation_deg_per_100m, "%.2f").c_str(), formatValue(ate, "%.3f").c_str(),
+                  pre / k, inf / k, aln / k, (pre + inf + aln) / k,
+                  failed ? ("  (" + std::to_string(failed) + " not converged)").c_str() : "");
+    }
+    if (reference)
+      std::printf("t_rel / r_rel: %s; RPE over consecutive frames; ATE after rigid alignment.\n", drift_label.c_str());
+    else
+      std::printf("no reference poses: errors n/a (give -poses).\n");
+
+    if (!out.empty()) {
+      std::error_code ec;
+      fs::create_directories(out, ec);
+      if (ec)
+        failWith(out + ": cannot create folder (" + ec.message() + ")");
+      for (const Method& m : methods) {
+        pcl_wgicp::saveKittiPoses((fs::path(out) / (m.name + "_poses.txt")).string(), m.poses);
+        pcl_wgicp::RelativePoseErrors rpe;
+        if (reference)
+          rpe = pcl_wgicp::computeRelativePoseErrors(*reference, m.poses);
+        writeCsv((fs::path(out) / (m.name + "_frames.csv")).string(), m, sequence, reference ? &rpe : nullptr,
+                 ms_load);
+      }
+      drawTrajectories((fs::path(out) / "trajectory.png").string(), methods, reference.get());
+      std::printf("wrote %s: ", out.c_str());
+      for (const Method& m : methods)
+        std::printf("%s_poses.txt %s_frames.csv ", m.name.c_str(), m.name.c_str());
+      std::printf("trajectory.png (top view: reference black");
+      for (const Method& m : methods)
+        std::printf(", %s %s", m.name.c_str(),
+                    m.colour[2] > 150 ? "blue" : m.colour[0] > 150 ? "red" : "green");
+      std::printf(")\n");
+    }
+    return 0;
+  }
+  catch (const std::exception& e) {
+    failWith(e.what());
+  }
+}
