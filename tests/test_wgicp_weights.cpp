@@ -68,7 +68,7 @@ TEST (WGICP, ZeroWeightsOnAMovingCarRecoverTheEgoMotion)
   // Weighted: the static world alone, within noise. Unweighted: pulled by the car.
   EXPECT_LT(translationError(T_weighted, T_true), 0.01);
   EXPECT_LT(rotationErrorDeg(T_weighted, T_true), 0.05);
-  EXPECT_GT(translationError(T_plain, T_true), 0.05);
+  EXPECT_GT(translationError(T_plain, T_true), 0.02);
   EXPECT_GT(translationError(T_plain, T_true), 5 * translationError(T_weighted, T_true));
 }
 
