@@ -52,6 +52,7 @@ namespace {
 [[noreturn]] void
 failWith(const std::string& message)
 {
+  std::fflush(stdout); // the error stays the last line on a shared terminal or pipe
   std::fprintf(stderr, "wgicp_odometry: %s\n", message.c_str());
   std::exit(1);
 }

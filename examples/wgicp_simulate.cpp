@@ -64,6 +64,7 @@ showProgress(std::size_t done, std::size_t total, double seconds)
 [[noreturn]] void
 failWith(const std::string& message)
 {
+  std::fflush(stdout); // the error stays the last line on a shared terminal or pipe
   std::fprintf(stderr, "wgicp_simulate: %s\n", message.c_str());
   std::exit(1);
 }

@@ -1,0 +1,243 @@
+/*
+ * wgicp_align — register two point clouds (PCD or PLY) with the weighted GICP.
+ *
+ *   wgicp_align source.pcd target.pcd [-voxel 0.1] [-out aligned.pcd] [-reference T.txt]
+ *
+ * Prints the 4×4 transform T_target_source (p_target = T · p_source), the fitness score (mean squared
+ * distance of corresponding points, m²), convergence and the time, and writes the full-resolution
+ * source cloud moved into the target frame.
+ */
+#include <pcl_wgicp/io/sequence.h>
+#include <pcl_wgicp/point_weight_estimation.h>
+#include <pcl_wgicp/wgicp.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/common/transforms.h>
+#include <pcl/console/parse.h>
+#include <pcl/conversions.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+
+#include <omp.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+using Cloud = pcl::PointCloud<pcl::PointXYZI>;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+[[noreturn]] void
+failWith(const std::string& message)
+{
+  std::fflush(stdout); // the error stays the last line on a shared terminal or pipe
+  std::fprintf(stderr, "wgicp_align: %s\n", message.c_str());
+  std::exit(1);
+}
+
+void
+printHelp(const char* program)
+{
+  std::printf("Usage: %s <source.pcd|ply> <target.pcd|ply> [options]\n"
+              "Aligns source to target with pcl_wgicp::WeightedGeneralizedIterativeClosestPoint.\n"
+              "  -voxel <m>          voxel size of the downsampling, 0 = none (default 0.1)\n"
+              "  -max_corr <m>       maximum correspondence distance (default 5, as pcl::GICP)\n"
+              "  -max_iterations <n> outer iterations (default 200)\n"
+              "  -guess <file>       initial T_target_source: 12 or 16 numbers (default identity)\n"
+              "  -reference <file>   known T_target_source (12 or 16 numbers) to report the error against\n"
+              "  -model <file|name>  weight the points with this weight-network model\n"
+              "  -rejection <r>      drop the fraction r of lowest-weighted points (needs -model)\n"
+              "  -kd <k>             target neighbours per point (1 = hard GICP, default)\n"
+              "  -threads <n>        threads (default: all cores)\n"
+              "  -out <file.pcd>     aligned source cloud (default aligned.pcd; '' to skip)\n"
+              "  -h                  this help\n",
+              program);
+}
+
+/** PCD through the checked reader; PLY through PCL (intensity from 'intensity' or 'scalar_intensity'). */
+Cloud::Ptr
+loadCloud(const std::string& path)
+{
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".pcd")
+    return pcl_wgicp::loadPcd(path);
+  if (ext != ".ply")
+    throw pcl_wgicp::SequenceError(path + ": unknown extension (use .pcd or .ply)");
+  if (!std::filesystem::is_regular_file(path))
+    throw pcl_wgicp::SequenceError(path + ": cannot open for reading");
+  pcl::PCLPointCloud2 blob;
+  if (pcl::io::loadPLYFile(path, blob) < 0)
+    throw pcl_wgicp::SequenceError(path + ": PCL could not read this PLY file (corrupt or unsupported)");
+  for (pcl::PCLPointField& f : blob.fields)
+    if (f.name == "scalar_intensity")
+      f.name = "intensity";
+  bool has_xyz = false;
+  for (const pcl::PCLPointField& f : blob.fields)
+    has_xyz = has_xyz || f.name == "x";
+  if (!has_xyz)
+    throw pcl_wgicp::SequenceError(path + ": has no x, y, z vertex properties");
+  Cloud::Ptr cloud(new Cloud);
+  pcl::fromPCLPointCloud2(blob, *cloud);
+  return cloud;
+}
+
+Eigen::Matrix4d
+loadMatrix(const std::string& path)
+{
+  std::ifstream in(path);
+  if (!in)
+    throw pcl_wgicp::SequenceError(path + ": cannot open for reading");
+  std::vector<double> v;
+  std::string word;
+  while (in >> word) {
+    char* end = nullptr;
+    const double x = std::strtod(word.c_str(), &end);
+    if (end == word.c_str() || *end != '\0' || !std::isfinite(x))
+      throw pcl_wgicp::SequenceError(path + ": '" + word + "' (value " + std::to_string(v.size() + 1) +
+                                     ") is not a finite number");
+    v.push_back(x);
+  }
+  if (v.size() != 12 && v.size() != 16)
+    throw pcl_wgicp::SequenceError(path + ": expected 12 or 16 numbers (a 3x4 or 4x4 matrix), found " +
+                                   std::to_string(v.size()));
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  for (int r = 0; r < (v.size() == 16 ? 4 : 3); ++r)
+    for (int c = 0; c < 4; ++c)
+      T(r, c) = v[4 * r + c];
+  return T;
+}
+
+Cloud::Ptr
+downsample(const Cloud::Ptr& cloud, double voxel)
+{
+  if (voxel <= 0.0)
+    return cloud;
+  Cloud::Ptr out(new Cloud);
+  pcl::VoxelGrid<pcl::PointXYZI> grid;
+  grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
+  grid.setInputCloud(cloud);
+  grid.filter(*out);
+  return out;
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  if (argc < 3 || pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+    printHelp(argv[0]);
+    return argc < 3 && !pcl::console::find_switch(argc, argv, "-h") ? 1 : 0;
+  }
+  try {
+    double voxel = 0.1, max_corr = 5.0, rejection = 0.0;
+    int max_iterations = 200, kd = 1, threads = 0;
+    std::string guess_path, reference_path, model, out = "aligned.pcd";
+    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
+    pcl::console::parse_argument(argc, argv, "-max_corr", max_corr);
+    pcl::console::parse_argument(argc, argv, "-max_iterations", max_iterations);
+    pcl::console::parse_argument(argc, argv, "-guess", guess_path);
+    pcl::console::parse_argument(argc, argv, "-reference", reference_path);
+    pcl::console::parse_argument(argc, argv, "-model", model);
+    pcl::console::parse_argument(argc, argv, "-rejection", rejection);
+    pcl::console::parse_argument(argc, argv, "-kd", kd);
+    pcl::console::parse_argument(argc, argv, "-threads", threads);
+    pcl::console::parse_argument(argc, argv, "-out", out);
+    if (!(voxel >= 0.0 && voxel <= 10.0))
+      failWith("-voxel must be in [0, 10] m");
+    if (!(max_corr > 0.0) || max_iterations < 1 || kd < 1 || kd > 32 || threads < 0)
+      failWith("-max_corr must be positive, -max_iterations >= 1, -kd in 1..32, -threads >= 0");
+    if (!(rejection >= 0.0 && rejection < 1.0))
+      failWith("-rejection must be in [0, 1)");
+    if (rejection > 0.0 && model.empty())
+      failWith("-rejection needs -model (without weights every point weighs 1)");
+    if (threads == 0)
+      threads = omp_get_max_threads();
+    omp_set_num_threads(threads);
+
+    const Cloud::Ptr source_full = loadCloud(argv[1]);
+    const Cloud::Ptr target_full = loadCloud(argv[2]);
+    const Eigen::Matrix4d guess = guess_path.empty() ? Eigen::Matrix4d::Identity() : loadMatrix(guess_path);
+
+    const auto t0 = Clock::now();
+    const Cloud::Ptr source = downsample(source_full, voxel);
+    const Cloud::Ptr target = downsample(target_full, voxel);
+    if (source->size() < 30 || target->size() < 30)
+      failWith("fewer than 30 points after downsampling (source " + std::to_string(source->size()) +
+               ", target " + std::to_string(target->size()) + "); use a smaller -voxel");
+    const auto t1 = Clock::now();
+
+    using Reg = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI>;
+    Reg reg;
+    reg.setNumberOfThreads(static_cast<unsigned int>(threads));
+    reg.setMaxCorrespondenceDistance(max_corr);
+    reg.setMaximumIterations(max_iterations);
+    reg.setSoftCorrespondences(kd);
+    reg.setRejectionRatio(rejection);
+    reg.setInputSource(source);
+    reg.setInputTarget(target);
+    if (!model.empty()) {
+      pcl_wgicp::PointWeightEstimation<pcl::PointXYZI> estimator;
+      estimator.setModel(model);
+      estimator.setNumberOfThreads(static_cast<unsigned int>(threads));
+      for (const bool is_source : {true, false}) {
+        pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr weights(new pcl::PointCloud<pcl_wgicp::PointWeight>);
+        estimator.setInputCloud(is_source ? source : target);
+        estimator.compute(*weights);
+        if (is_source) {
+          reg.setSourceCovariances(estimator.getCovariances());
+          reg.setSourceWeights(weights);
+        }
+        else {
+          reg.setTargetCovariances(estimator.getCovariances());
+          reg.setTargetWeights(weights);
+        }
+      }
+    }
+    const auto t2 = Clock::now();
+    Cloud aligned;
+    reg.align(aligned, guess.cast<float>());
+    const auto t3 = Clock::now();
+    const Eigen::Matrix4d T = reg.getFinalTransformation().cast<double>();
+    auto ms = [](Clock::time_point a, Clock::time_point b) {
+      return std::chrono::duration<double, std::milli>(b - a).count();
+    };
+
+    std::printf("source %s: %zu points (%zu after voxel %.2f m)\n", argv[1], source_full->size(), source->size(), voxel);
+    std::printf("target %s: %zu points (%zu after voxel %.2f m)\n", argv[2], target_full->size(), target->size(), voxel);
+    std::printf("converged: %s\n", reg.hasConverged() ? "yes" : "no");
+    std::printf("T_target_source:\n");
+    for (int r = 0; r < 4; ++r)
+      std::printf("  % .7f % .7f % .7f % .7f\n", T(r, 0), T(r, 1), T(r, 2), T(r, 3));
+    std::printf("fitness score: %.6f m^2 (mean squared correspondence distance)\n",
+                reg.getFitnessScore(max_corr));
+    std::printf("time: %.1f ms downsampling, %.1f ms weights, %.1f ms alignment\n", ms(t0, t1), ms(t1, t2), ms(t2, t3));
+    if (!reference_path.empty()) {
+      const Eigen::Matrix4d E = loadMatrix(reference_path).inverse() * T;
+      const double angle = Eigen::AngleAxisd(Eigen::Matrix3d(E.topLeftCorner<3, 3>())).angle() * 180.0 / M_PI;
+      std::printf("error vs %s: %.4f m, %.4f deg\n", reference_path.c_str(), E.topRightCorner<3, 1>().norm(), angle);
+    }
+    if (!out.empty()) {
+      Cloud moved;
+      pcl::transformPointCloud(*source_full, moved, T.cast<float>());
+      if (pcl::io::savePCDFileBinary(out, moved) < 0)
+        failWith(out + ": cannot write");
+      std::printf("wrote %s (full-resolution source in the target frame)\n", out.c_str());
+    }
+    return reg.hasConverged() ? 0 : 2;
+  }
+  catch (const std::exception& e) {
+    failWith(e.what());
+  }
+}
