@@ -543,7 +543,7 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
       }
     };
 
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)
     for (Eigen::Index b = 0; b < blocks; ++b)
       point_mlp(b);
 
@@ -570,7 +570,7 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
       head_bias_ += layerBias(p);
     }
 
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)
     for (Eigen::Index b = 0; b < blocks; ++b)
       head(b);
   }
@@ -700,7 +700,7 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
       }
     };
 
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)
     for (Eigen::Index b = 0; b < blocks; ++b)
       head_backward(b);
 
@@ -712,14 +712,14 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
       nn::maxPoolBackward<Scalar>(argmax_, global_grad_, local_grad_.leftCols(n));
     }
 
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)
     for (Eigen::Index b = 0; b < blocks; ++b)
       point_backward(b);
 
     // Sum the block slots in block order: the same sums for any thread count.
     constexpr Eigen::Index kRows = 512;
     const Eigen::Index chunks = (num_params + kRows - 1) / kRows;
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 1)
     for (Eigen::Index k = 0; k < chunks; ++k) {
       const BlockRange r = blockRange(k, kRows, num_params);
       auto out = dL_dparams.segment(r.start, r.size);

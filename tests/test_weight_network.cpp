@@ -499,7 +499,6 @@ TEST(Adam, TrainsTheNetworkOnAToyTarget)
                               .transpose();
   WeightNetwork<double> net;
   net.initialize(3);
-  net.setNumberOfThreads(2);
   AdamOptions opt;
   opt.learning_rate = 3e-3;
   AdamOptimizer<double> adam(net.getParameters().size(), opt);
