@@ -204,7 +204,6 @@ BM_WgicpAlign(benchmark::State& state)
     benchmark::DoNotOptimize(reg.getFinalTransformation());
   }
   setPoints(state, p);
-  state.counters["iterations"] = reg.getFinalNumIteration();
 }
 
 void
@@ -253,7 +252,6 @@ BM_WgicpRejection(benchmark::State& state)
     benchmark::DoNotOptimize(reg.getFinalTransformation());
   }
   state.counters["active_source"] = static_cast<double>(reg.getActiveSourceIndices().size());
-  state.counters["iterations"] = reg.getFinalNumIteration();
 }
 
 } // namespace
