@@ -377,8 +377,18 @@ public:
   // ---- gradients of the estimated pose (DESIGN §3-4; impl/wgicp_gradients.hpp)
 
   /** \brief After align: compute the pose Jacobians by the implicit function
-   * theorem. Returns false with a PCL_ERROR naming the reason when the solve
-   * has not converged or the problem is ill-conditioned. */
+   * theorem (docs/DIFFERENTIABLE_GICP.md). The problem is re-linearised once at
+   * the final transformation T* (fresh neighbour search), which fixes the
+   * neighbour sets that are differentiated through.
+   *
+   * Returns false with a PCL_ERROR naming the reason, leaving zero Jacobians of
+   * the right shape (never NaN), when: align() did not converge; the clouds
+   * changed since; T* is not a finite rigid transform; the Gauss-Newton step
+   * |H^-1 g| at T* exceeds core::kMaxFixedPointStep = 1e-6 (tighten
+   * setTransformationEpsilon / setRotationEpsilon, e.g. to 1e-9); or the
+   * fixed-point Jacobian A is ill-conditioned (reciprocal condition of the
+   * Jacobi-scaled A below core::kMinReciprocalCondition = 1e-10). Use
+   * Scalar = double for training: a float T* carries ~1e-7 rounding. */
   bool
   computeGradients();
 
@@ -412,9 +422,38 @@ public:
   };
 
   /** \brief dL/dw for a loss with gradient dL_dT = dL/dT (4x4, entries of the
-   * final transformation), without forming the Jacobians. */
+   * final transformation), without forming the Jacobians: one re-linearisation
+   * at T*, one 6x6 adjoint solve A^T u = dL/dxi and one pass over the pairs.
+   * Same validity checks as computeGradients(); when they fail, valid is false
+   * and both vectors are zeros of the cloud sizes. */
   WeightGradients
   backpropagate(const Eigen::Matrix4d& dL_dT);
+
+  /** \brief Norm of the Gauss-Newton step at T* found by the last
+   * computeGradients()/backpropagate() (infinity when not reached). */
+  inline double
+  getGradientStepNorm() const
+  {
+    return gradient_step_norm_;
+  }
+
+  /** \brief Reciprocal condition number of the Jacobi-scaled fixed-point
+   * Jacobian A of the last computeGradients()/backpropagate() (0 when not reached). */
+  inline double
+  getGradientReciprocalCondition() const
+  {
+    return gradient_reciprocal_condition_;
+  }
+
+protected:
+  /** \brief Re-linearise at T*, check validity and call use(gradient, T*) with a
+   * core::ImplicitPoseGradient; PCL_ERROR and false when not valid. */
+  template <typename UseGradient>
+  bool
+  withImplicitGradient(const char* caller, UseGradient&& use);
+
+  double gradient_step_norm_ = std::numeric_limits<double>::infinity();
+  double gradient_reciprocal_condition_ = 0.0;
 
 protected:
   /** \brief The registration itself (called by align). */
