@@ -69,7 +69,7 @@ voxelPair(int voxel_mm)
   return cache.emplace(voxel_mm, p).first->second;
 }
 
-/** The pair randomly subsampled to n points per cloud, from a 5 cm voxel grid (cached). */
+/** The raw pair randomly subsampled to n points per cloud (cached). */
 const Pair&
 sizedPair(int n)
 {
@@ -77,7 +77,7 @@ sizedPair(int n)
   auto it = cache.find(n);
   if (it != cache.end())
     return it->second;
-  const Pair& fine = voxelPair(50);
+  const Pair& fine = rawPair();
   Pair p{Cloud::Ptr(new Cloud), Cloud::Ptr(new Cloud)};
   pcl::RandomSample<PointT> sample;
   sample.setSample(static_cast<unsigned>(n));
