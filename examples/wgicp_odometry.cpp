@@ -20,6 +20,7 @@
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
 #include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/io/png_writer.h>
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
@@ -86,7 +87,7 @@ printHelp(const char* program)
       program);
 }
 
-// ---- a tiny PNG writer: stored (uncompressed) deflate blocks, crc32 and adler32 ---------------
+// ---- a tiny RGB canvas, saved with pcl_wgicp::io::writeRgbPng ---------------------------------
 
 class Image {
 public:
@@ -123,84 +124,10 @@ public:
   void
   save(const std::string& path) const
   {
-    std::vector<std::uint8_t> raw; // filter byte 0 + one row
-    raw.reserve((3u * width_ + 1) * height_);
-    for (int y = 0; y < height_; ++y) {
-      raw.push_back(0);
-      raw.insert(raw.end(), rgb_.begin() + 3 * static_cast<std::size_t>(y) * width_,
-                 rgb_.begin() + 3 * static_cast<std::size_t>(y + 1) * width_);
-    }
-    std::vector<std::uint8_t> z = {0x78, 0x01}; // zlib header, no compression
-    for (std::size_t pos = 0; pos < raw.size() || pos == 0; pos += 65535) {
-      const std::size_t n = std::min<std::size_t>(65535, raw.size() - pos);
-      const bool last = pos + n >= raw.size();
-      z.push_back(last ? 1 : 0);
-      z.push_back(n & 0xff);
-      z.push_back((n >> 8) & 0xff);
-      z.push_back(~n & 0xff);
-      z.push_back((~n >> 8) & 0xff);
-      z.insert(z.end(), raw.begin() + pos, raw.begin() + pos + n);
-      if (last)
-        break;
-    }
-    std::uint32_t a = 1, b = 0;
-    for (const std::uint8_t v : raw) {
-      a = (a + v) % 65521;
-      b = (b + a) % 65521;
-    }
-    appendBE(z, (b << 16) | a);
-
-    std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    std::vector<std::uint8_t> header;
-    appendBE(header, static_cast<std::uint32_t>(width_));
-    appendBE(header, static_cast<std::uint32_t>(height_));
-    header.insert(header.end(), {8, 2, 0, 0, 0}); // 8-bit RGB
-    chunk(png, "IHDR", header);
-    chunk(png, "IDAT", z);
-    chunk(png, "IEND", {});
-    std::ofstream out(path, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-    if (!out)
-      throw pcl_wgicp::SequenceError(path + ": write error");
+    pcl_wgicp::io::writeRgbPng(path, width_, height_, rgb_);
   }
 
 private:
-  static void
-  appendBE(std::vector<std::uint8_t>& v, std::uint32_t x)
-  {
-    for (int s = 24; s >= 0; s -= 8)
-      v.push_back(static_cast<std::uint8_t>(x >> s));
-  }
-
-  static std::uint32_t
-  crc32(const std::vector<std::uint8_t>& data)
-  {
-    static std::array<std::uint32_t, 256> table = [] {
-      std::array<std::uint32_t, 256> t{};
-      for (std::uint32_t n = 0; n < 256; ++n) {
-        std::uint32_t c = n;
-        for (int k = 0; k < 8; ++k)
-          c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-        t[n] = c;
-      }
-      return t;
-    }();
-    std::uint32_t c = 0xFFFFFFFFu;
-    for (const std::uint8_t v : data)
-      c = table[(c ^ v) & 0xff] ^ (c >> 8);
-    return c ^ 0xFFFFFFFFu;
-  }
-
-  static void
-  chunk(std::vector<std::uint8_t>& png, const char* type, const std::vector<std::uint8_t>& data)
-  {
-    appendBE(png, static_cast<std::uint32_t>(data.size()));
-    std::vector<std::uint8_t> typed(type, type + 4);
-    typed.insert(typed.end(), data.begin(), data.end());
-    png.insert(png.end(), typed.begin(), typed.end());
-    appendBE(png, crc32(typed));
-  }
-
   int width_, height_;
   std::vector<std::uint8_t> rgb_;
 };

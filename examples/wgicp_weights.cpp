@@ -1,0 +1,321 @@
+/*
+ * wgicp_weights — per-point registration weights of one cloud, as a PCD and a top-view picture.
+ *
+ *   wgicp_weights cloud.pcd|ply|bin (-model <file> | -geometric) [-voxel 0.2] [-out w.pcd] [-png w.png]
+ *
+ * -model    weights from the learned weight network (pcl_wgicp::PointWeightEstimation).
+ * -geometric a NON-LEARNED HEURISTIC baseline: weight = planarity (l2 - l1) / l3 of the k-neighbour
+ *           covariance (eigenvalues l1 <= l2 <= l3), i.e. "keep the most planar points".
+ *
+ * The PCD holds x, y, z, intensity, weight (pcl_wgicp::PointXYZIW; `pcl_viewer w.pcd` and press the
+ * weight field's number key to colour by it). The PNG is a top view (x to the right, y up, one
+ * scale for both axes) with the points coloured by weight on a viridis-like ramp — dark purple 0,
+ * blue 0.25, teal 0.5, green 0.75, yellow 1 — drawn in increasing weight so high weights lie on top,
+ * and a colour bar on the right (0 at the bottom, 1 at the top, ticks every 0.25).
+ * Points whose weight is not finite (non-finite input coordinates) are left out of the picture.
+ */
+#include <pcl_wgicp/core/covariance.h>
+#include <pcl_wgicp/io/png_writer.h>
+#include <pcl_wgicp/io/sequence.h>
+#include <pcl_wgicp/point_types.h>
+#include <pcl_wgicp/point_weight_estimation.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/console/parse.h>
+#include <pcl/console/print.h>
+#include <pcl/conversions.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+using Cloud = pcl::PointCloud<pcl::PointXYZI>;
+using WeightCloud = pcl::PointCloud<pcl_wgicp::PointXYZIW>;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+[[noreturn]] void
+failWith(const std::string& message)
+{
+  std::fflush(stdout); // the error stays the last line on a shared terminal or pipe
+  std::fprintf(stderr, "wgicp_weights: %s\n", message.c_str());
+  std::exit(1);
+}
+
+void
+printHelp(const char* program)
+{
+  std::printf("Usage: %s <cloud.pcd|ply|bin> (-model <file> | -geometric) [options]\n"
+              "Per-point registration weights in [0, 1], written as a PCD with a 'weight' field and a\n"
+              "top-view PNG (viridis-like ramp: dark purple 0, blue 0.25, teal 0.5, green 0.75,\n"
+              "yellow 1; colour bar on the right, 0 at the bottom).\n"
+              "  -model <file|name>  learned weights from this weight-network model\n"
+              "  -geometric          NOT LEARNED: heuristic weight = planarity (l2 - l1) / l3 of the\n"
+              "                      k-neighbour covariance eigenvalues (keep-the-most-planar baseline)\n"
+              "  -voxel <m>          voxel size of the downsampling, 0 = none (default 0)\n"
+              "  -k <n>              neighbours per covariance, the point included (default 20)\n"
+              "  -threads <n>        threads (default: all cores)\n"
+              "  -out <file.pcd>     weighted cloud (default weights.pcd; '' to skip)\n"
+              "  -png <file.png>     top-view picture (default weights.png; '' to skip)\n"
+              "  -h                  this help\n",
+              program);
+}
+
+/** PCD through the checked reader, KITTI .bin likewise; PLY through PCL. */
+Cloud::Ptr
+loadCloud(const std::string& path)
+{
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".pcd")
+    return pcl_wgicp::loadPcd(path);
+  if (ext == ".bin")
+    return pcl_wgicp::loadKittiBin(path);
+  if (ext != ".ply")
+    throw pcl_wgicp::SequenceError(path + ": unknown extension (use .pcd, .ply or KITTI .bin)");
+  if (!std::filesystem::is_regular_file(path))
+    throw pcl_wgicp::SequenceError(path + ": cannot open for reading");
+  pcl::PCLPointCloud2 blob;
+  if (pcl::io::loadPLYFile(path, blob) < 0)
+    throw pcl_wgicp::SequenceError(path + ": PCL could not read this PLY file (corrupt or unsupported)");
+  for (pcl::PCLPointField& f : blob.fields)
+    if (f.name == "scalar_intensity")
+      f.name = "intensity";
+  bool has_xyz = false;
+  for (const pcl::PCLPointField& f : blob.fields)
+    has_xyz = has_xyz || f.name == "x";
+  if (!has_xyz)
+    throw pcl_wgicp::SequenceError(path + ": has no x, y, z vertex properties");
+  Cloud::Ptr cloud(new Cloud);
+  pcl::fromPCLPointCloud2(blob, *cloud);
+  return cloud;
+}
+
+Cloud::Ptr
+downsample(const Cloud::Ptr& cloud, double voxel)
+{
+  if (voxel <= 0.0)
+    return cloud;
+  Cloud::Ptr out(new Cloud);
+  pcl::VoxelGrid<pcl::PointXYZI> grid;
+  grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
+  grid.setInputCloud(cloud);
+  grid.filter(*out);
+  return out;
+}
+
+/** Heuristic (not learned) weights: planarity (l2 - l1) / l3 of each k-neighbourhood, in [0, 1]. */
+WeightCloud
+geometricWeights(const Cloud& cloud, int k, int threads)
+{
+  pcl_wgicp::core::KdTree::Points points(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    points[i] = cloud[i].getVector3fMap();
+  pcl_wgicp::core::KdTree tree;
+  tree.build(points);
+  pcl_wgicp::core::Matrix3dVector covariances;
+  std::vector<pcl_wgicp::core::NeighbourhoodEigen> eigen;
+  if (!pcl_wgicp::core::computeCovariances(tree, points, k, 1e-3, threads, covariances, &eigen))
+    throw std::runtime_error("fewer finite points (" + std::to_string(tree.size()) + ") than -k " +
+                             std::to_string(k));
+  WeightCloud out;
+  out.resize(cloud.size());
+  out.header = cloud.header;
+  out.width = cloud.width;
+  out.height = cloud.height;
+  out.is_dense = cloud.is_dense;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    pcl_wgicp::PointXYZIW& p = out[i];
+    p.getVector3fMap() = cloud[i].getVector3fMap();
+    p.intensity = cloud[i].intensity;
+    if (!points[i].allFinite()) {
+      p.weight = std::numeric_limits<float>::quiet_NaN();
+      continue;
+    }
+    const Eigen::Vector3d& l = eigen[i].eigenvalues; // ascending
+    const double planarity = l[2] > 0.0 ? (l[1] - l[0]) / l[2] : 0.0;
+    p.weight = static_cast<float>(std::clamp(planarity, 0.0, 1.0));
+  }
+  return out;
+}
+
+/** Viridis-like ramp through five stops; w is clamped to [0, 1]. */
+std::array<std::uint8_t, 3>
+ramp(double w)
+{
+  static const double stops[5][3] = {{68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
+  const double t = std::clamp(w, 0.0, 1.0) * 4.0;
+  const int i = std::min(3, static_cast<int>(t));
+  const double f = t - i;
+  std::array<std::uint8_t, 3> c{};
+  for (int j = 0; j < 3; ++j)
+    c[j] = static_cast<std::uint8_t>(std::lround(stops[i][j] + f * (stops[i + 1][j] - stops[i][j])));
+  return c;
+}
+
+/** Top view: a map of `size` pixels square, then a colour bar. */
+void
+drawTopView(const std::string& path, const WeightCloud& cloud)
+{
+  const int size = 800, margin = 10, bar_gap = 20, bar_width = 24, bar_extra = 16;
+  const int width = size + bar_gap + bar_width + bar_extra, height = size;
+  std::vector<std::uint8_t> rgb(3u * width * height, 255);
+  auto set = [&](int x, int y, const std::array<std::uint8_t, 3>& c) {
+    if (x < 0 || y < 0 || x >= width || y >= height)
+      return;
+    std::copy(c.begin(), c.end(), rgb.begin() + 3 * (static_cast<std::size_t>(y) * width + x));
+  };
+
+  std::vector<std::size_t> order;
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const pcl_wgicp::PointXYZIW& p = cloud[i];
+    if (!std::isfinite(p.weight) || !std::isfinite(p.x) || !std::isfinite(p.y))
+      continue;
+    order.push_back(i);
+    x0 = std::min<double>(x0, p.x), x1 = std::max<double>(x1, p.x);
+    y0 = std::min<double>(y0, p.y), y1 = std::max<double>(y1, p.y);
+  }
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cloud[a].weight < cloud[b].weight; });
+  const double extent = std::max({x1 - x0, y1 - y0, 1e-6});
+  const double scale = (size - 2 * margin - 1) / extent;
+  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+  const int r = cloud.size() < 20000 ? 1 : 0;
+  for (const std::size_t i : order) {
+    const int px = static_cast<int>(std::lround(size / 2 + (cloud[i].x - cx) * scale));
+    const int py = static_cast<int>(std::lround(size / 2 - (cloud[i].y - cy) * scale));
+    const auto c = ramp(cloud[i].weight);
+    for (int dy = -r; dy <= r; ++dy)
+      for (int dx = -r; dx <= r; ++dx)
+        set(px + dx, py + dy, c);
+  }
+
+  // Colour bar: weight 1 at the top, 0 at the bottom; black frame and ticks at 0, 0.25, ..., 1.
+  const int bx = size + bar_gap, top = margin, bottom = height - 1 - margin;
+  const std::array<std::uint8_t, 3> black{0, 0, 0};
+  for (int y = top; y <= bottom; ++y) {
+    const auto c = ramp(static_cast<double>(bottom - y) / (bottom - top));
+    for (int x = bx; x < bx + bar_width; ++x)
+      set(x, y, c);
+    set(bx - 1, y, black);
+    set(bx + bar_width, y, black);
+  }
+  for (int x = bx - 1; x <= bx + bar_width; ++x)
+    set(x, top - 1, black), set(x, bottom + 1, black);
+  for (int q = 0; q <= 4; ++q) {
+    const int y = bottom - static_cast<int>(std::lround(q * (bottom - top) / 4.0));
+    for (int x = bx + bar_width; x < bx + bar_width + (q % 2 == 0 ? 12 : 7); ++x)
+      set(x, y, black);
+  }
+  pcl_wgicp::io::writeRgbPng(path, width, height, rgb);
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  if (argc < 2 || pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+    printHelp(argv[0]);
+    return argc < 2 ? 1 : 0;
+  }
+  try {
+    std::string model, out = "weights.pcd", png = "weights.png";
+    double voxel = 0.0;
+    int k = 20, threads = 0;
+    const bool use_model = pcl::console::find_argument(argc, argv, "-model") >= 0;
+    const bool geometric = pcl::console::find_switch(argc, argv, "-geometric");
+    pcl::console::parse_argument(argc, argv, "-model", model);
+    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
+    pcl::console::parse_argument(argc, argv, "-k", k);
+    pcl::console::parse_argument(argc, argv, "-threads", threads);
+    pcl::console::parse_argument(argc, argv, "-out", out);
+    pcl::console::parse_argument(argc, argv, "-png", png);
+    if (use_model == geometric)
+      failWith("give exactly one of -model <file> and -geometric (see -h)");
+    if (use_model && (model.empty() || model[0] == '-'))
+      failWith("-model needs a model file or name");
+    if (!(voxel >= 0.0 && voxel <= 10.0))
+      failWith("-voxel must be in [0, 10] m");
+    if (k < 3 || k > 1000 || threads < 0)
+      failWith("-k must be in 3..1000, -threads >= 0");
+    if (argv[1][0] == '-')
+      failWith("the first argument must be the input cloud (see -h)");
+    if (threads == 0)
+      threads = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); // our errors are one line, PCL's are not
+
+    const Cloud::Ptr full = loadCloud(argv[1]);
+    const auto t0 = Clock::now();
+    const Cloud::Ptr cloud = downsample(full, voxel);
+    std::size_t finite = 0;
+    for (const pcl::PointXYZI& p : *cloud)
+      finite += p.getVector3fMap().allFinite() ? 1 : 0;
+    if (finite < static_cast<std::size_t>(k))
+      failWith(std::string(argv[1]) + ": " + std::to_string(finite) + " finite points" +
+               (voxel > 0.0 ? " after downsampling" : "") + ", fewer than -k " + std::to_string(k));
+
+    WeightCloud weights;
+    if (use_model) {
+      pcl_wgicp::PointWeightEstimation<pcl::PointXYZI, pcl_wgicp::PointXYZIW> estimator;
+      estimator.setModel(model); // throws core::ModelError (one line) for a missing or bad model
+      estimator.setKSearch(k);
+      estimator.setNumberOfThreads(static_cast<unsigned int>(threads));
+      estimator.setInputCloud(cloud);
+      estimator.compute(weights);
+      if (weights.size() != cloud->size())
+        failWith(model + ": the weight network produced no weights for this cloud");
+    }
+    else
+      weights = geometricWeights(*cloud, k, threads);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+
+    std::vector<float> w;
+    w.reserve(weights.size());
+    for (const pcl_wgicp::PointXYZIW& p : weights)
+      if (std::isfinite(p.weight))
+        w.push_back(p.weight);
+    std::sort(w.begin(), w.end());
+    const auto median = [&] {
+      if (w.empty())
+        return std::nan("");
+      const std::size_t m = w.size() / 2;
+      return w.size() % 2 ? double(w[m]) : 0.5 * (double(w[m - 1]) + double(w[m]));
+    };
+    std::printf("input %s: %zu points (%zu after voxel %.2f m)\n", argv[1], full->size(), cloud->size(), voxel);
+    std::printf("weights: %s, k = %d\n",
+                use_model ? ("learned, model " + model).c_str()
+                          : "GEOMETRIC HEURISTIC (planarity, not learned)",
+                k);
+    std::printf("weight min %.4f, median %.4f, max %.4f over %zu points\n", w.empty() ? std::nan("") : w.front(),
+                median(), w.empty() ? std::nan("") : w.back(), w.size());
+    std::printf("time: %.1f ms (downsampling + weights)\n", ms);
+    if (!out.empty()) {
+      if (pcl::io::savePCDFileBinary(out, weights) < 0)
+        failWith(out + ": cannot write");
+      std::printf("wrote %s (x y z intensity weight)\n", out.c_str());
+    }
+    if (!png.empty()) {
+      drawTopView(png, weights);
+      std::printf("wrote %s (top view, colour = weight, bar: 0 bottom, 1 top)\n", png.c_str());
+    }
+    return 0;
+  }
+  catch (const std::exception& e) {
+    failWith(e.what());
+  }
+}

@@ -1,0 +1,251 @@
+// End-to-end runs of examples/wgicp_weights on a tiny generated cloud. The program is found next to
+// this test in the build tree (../examples/), or in $PCL_WGICP_EXAMPLES_DIR; tests skip when absent.
+#include <pcl_wgicp/point_types.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* const kProgram = "wgicp_weights";
+
+fs::path
+examplesDir()
+{
+  if (const char* env = std::getenv("PCL_WGICP_EXAMPLES_DIR"))
+    return env;
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : self.parent_path().parent_path() / "examples";
+}
+
+#define REQUIRE_PROGRAM()                                                                      \
+  do {                                                                                         \
+    if (!fs::exists(examplesDir() / kProgram))                                                 \
+      GTEST_SKIP() << "example program not built: " << (examplesDir() / kProgram)              \
+                   << " (build the examples or set PCL_WGICP_EXAMPLES_DIR)";                   \
+  } while (0)
+
+struct ProgramRun {
+  int status = -1;
+  std::string output; // stdout and stderr together
+};
+
+ProgramRun
+runProgram(const std::vector<std::string>& args)
+{
+  std::string command = "'" + (examplesDir() / kProgram).string() + "'";
+  for (const std::string& a : args)
+    command += " '" + a + "'";
+  command += " 2>&1";
+  ProgramRun run;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe)
+    return run;
+  std::array<char, 4096> buffer;
+  std::size_t n = 0;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
+    run.output.append(buffer.data(), n);
+  const int status = ::pclose(pipe);
+  run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return run;
+}
+
+class TempDir {
+public:
+  TempDir()
+  {
+    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::temp_directory_path() /
+            ("pcl_wgicp_weights_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string
+  operator/(const std::string& name) const
+  {
+    return (path_ / name).string();
+  }
+
+private:
+  fs::path path_;
+};
+
+/** Whether the output is exactly one line (an optional trailing newline allowed). */
+bool
+isOneLine(const std::string& output)
+{
+  std::string s = output;
+  while (!s.empty() && s.back() == '\n')
+    s.pop_back();
+  return !s.empty() && s.find('\n') == std::string::npos;
+}
+
+/** A 20 x 20 grid on z = 0 (spacing 0.1 m; planar) and a vertical pole of 30 points (linear). */
+constexpr std::size_t kGridPoints = 400, kPolePoints = 30;
+
+void
+writeScene(const std::string& path)
+{
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j) {
+      pcl::PointXYZI p;
+      p.x = 0.1f * i;
+      p.y = 0.1f * j;
+      p.z = 0.0f;
+      p.intensity = 1.0f;
+      cloud.push_back(p);
+    }
+  for (int i = 0; i < 30; ++i) {
+    pcl::PointXYZI p;
+    p.x = 5.0f;
+    p.y = 5.0f;
+    p.z = 1.0f + 0.05f * i;
+    p.intensity = 2.0f;
+    cloud.push_back(p);
+  }
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path, cloud), 0);
+}
+
+std::uint32_t
+readBE(const std::vector<unsigned char>& b, std::size_t at)
+{
+  return (std::uint32_t(b[at]) << 24) | (std::uint32_t(b[at + 1]) << 16) | (std::uint32_t(b[at + 2]) << 8) |
+         std::uint32_t(b[at + 3]);
+}
+
+} // namespace
+
+TEST (ExampleWeights, HelpAndOptionErrors)
+{
+  REQUIRE_PROGRAM();
+  const ProgramRun help = runProgram({"-h"});
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.output.find("Usage:"), std::string::npos);
+  EXPECT_NE(help.output.find("-geometric"), std::string::npos);
+
+  TempDir dir;
+  writeScene(dir / "scene.pcd");
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{dir / "scene.pcd"},
+        std::vector<std::string>{dir / "scene.pcd", "-geometric", "-model", dir / "m.wgnn"}}) {
+    const ProgramRun run = runProgram(args);
+    EXPECT_EQ(run.status, 1) << run.output;
+    EXPECT_TRUE(isOneLine(run.output)) << run.output;
+    EXPECT_NE(run.output.find("exactly one of -model"), std::string::npos) << run.output;
+  }
+  const ProgramRun bad_k = runProgram({dir / "scene.pcd", "-geometric", "-k", "2"});
+  EXPECT_EQ(bad_k.status, 1);
+  EXPECT_TRUE(isOneLine(bad_k.output)) << bad_k.output;
+}
+
+TEST (ExampleWeights, GeometricWritesPcdAndPng)
+{
+  REQUIRE_PROGRAM();
+  TempDir dir;
+  writeScene(dir / "scene.pcd");
+  const ProgramRun run = runProgram({dir / "scene.pcd", "-geometric", "-k", "9", "-threads", "2", "-out",
+                                     dir / "w.pcd", "-png", dir / "w.png"});
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("median"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("not learned"), std::string::npos) << run.output;
+
+  // The PCD has a weight field, one point per input point, weights in [0, 1].
+  pcl::PCLPointCloud2 blob;
+  ASSERT_EQ(pcl::io::loadPCDFile(dir / "w.pcd", blob), 0);
+  bool has_weight = false;
+  for (const pcl::PCLPointField& f : blob.fields)
+    has_weight = has_weight || (f.name == "weight" && f.datatype == pcl::PCLPointField::FLOAT32);
+  EXPECT_TRUE(has_weight);
+  pcl::PointCloud<pcl_wgicp::PointXYZIW> weights;
+  ASSERT_EQ(pcl::io::loadPCDFile(dir / "w.pcd", weights), 0);
+  ASSERT_EQ(weights.size(), kGridPoints + kPolePoints);
+  for (const pcl_wgicp::PointXYZIW& p : weights) {
+    ASSERT_TRUE(std::isfinite(p.weight));
+    EXPECT_GE(p.weight, 0.0f);
+    EXPECT_LE(p.weight, 1.0f);
+  }
+  // Planarity: an inner grid point is planar, the pole is a line.
+  EXPECT_GT(weights[10 * 20 + 10].weight, 0.7f);
+  EXPECT_LT(weights[kGridPoints + kPolePoints / 2].weight, 0.1f);
+  EXPECT_FLOAT_EQ(weights[kGridPoints].z, 1.0f);
+  EXPECT_FLOAT_EQ(weights[kGridPoints].intensity, 2.0f);
+
+  // The PNG: signature, then an IHDR chunk of 13 bytes with a sane size, 8-bit RGB.
+  std::ifstream in(dir / "w.png", std::ios::binary);
+  const std::vector<unsigned char> png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GE(png.size(), 33u);
+  const std::vector<unsigned char> signature = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  EXPECT_TRUE(std::equal(signature.begin(), signature.end(), png.begin()));
+  EXPECT_EQ(readBE(png, 8), 13u);
+  EXPECT_EQ(std::string(png.begin() + 12, png.begin() + 16), "IHDR");
+  const std::uint32_t width = readBE(png, 16), height = readBE(png, 20);
+  EXPECT_GE(width, 100u);
+  EXPECT_LE(width, 4000u);
+  EXPECT_GE(height, 100u);
+  EXPECT_LE(height, 4000u);
+  EXPECT_EQ(png[24], 8);  // bit depth
+  EXPECT_EQ(png[25], 2);  // RGB
+  // Stored deflate: the file holds every pixel byte plus one filter byte a row.
+  EXPECT_GE(png.size(), static_cast<std::size_t>(3 * width + 1) * height);
+  EXPECT_EQ(std::string(png.end() - 8, png.end() - 4), "IEND");
+}
+
+TEST (ExampleWeights, MissingModelIsOneLineError)
+{
+  REQUIRE_PROGRAM();
+  TempDir dir;
+  writeScene(dir / "scene.pcd");
+  const ProgramRun run = runProgram({dir / "scene.pcd", "-model", dir / "no_such_model.wgnn", "-out", dir / "w.pcd",
+                                     "-png", dir / "w.png"});
+  EXPECT_NE(run.status, 0);
+  EXPECT_TRUE(isOneLine(run.output)) << run.output;
+  EXPECT_EQ(run.output.rfind("wgicp_weights: ", 0), 0u) << run.output;
+  EXPECT_NE(run.output.find("no_such_model.wgnn"), std::string::npos) << run.output;
+  EXPECT_FALSE(fs::exists(dir / "w.pcd"));
+  EXPECT_FALSE(fs::exists(dir / "w.png"));
+
+  std::ofstream(dir / "garbage.wgnn") << "not a weight network\n";
+  const ProgramRun bad = runProgram({dir / "scene.pcd", "-model", dir / "garbage.wgnn", "-out", dir / "w.pcd"});
+  EXPECT_NE(bad.status, 0);
+  EXPECT_TRUE(isOneLine(bad.output)) << bad.output;
+  EXPECT_NE(bad.output.find("garbage.wgnn"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir / "w.pcd"));
+}
+
+TEST (ExampleWeights, CorruptInputIsOneLineError)
+{
+  REQUIRE_PROGRAM();
+  TempDir dir;
+  std::ofstream(dir / "corrupt.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\ngarbage\n";
+  std::ofstream(dir / "short.bin", std::ios::binary) << "0123456789"; // not a multiple of 16 bytes
+  std::ofstream(dir / "cloud.xyz") << "1 2 3\n";
+  for (const std::string name : {"corrupt.pcd", "short.bin", "cloud.xyz", "missing.pcd"}) {
+    const ProgramRun run = runProgram({dir / name, "-geometric", "-out", dir / "w.pcd", "-png", dir / "w.png"});
+    EXPECT_NE(run.status, 0) << name;
+    EXPECT_TRUE(isOneLine(run.output)) << name << ": " << run.output;
+    EXPECT_NE(run.output.find(name), std::string::npos) << run.output;
+    EXPECT_FALSE(fs::exists(dir / "w.pcd")) << name;
+  }
+}
