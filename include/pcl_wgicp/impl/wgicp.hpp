@@ -57,6 +57,18 @@ weightField(const PointT& point)
   }
 }
 
+/** The weights of a PointWeight cloud as a shared vector (null for a null cloud). */
+inline std::shared_ptr<const std::vector<float>>
+weightValues(const pcl::PointCloud<PointWeight>::ConstPtr& cloud)
+{
+  if (!cloud)
+    return nullptr;
+  auto values = std::make_shared<std::vector<float>>(cloud->size());
+  for (std::size_t i = 0; i < cloud->size(); ++i)
+    (*values)[i] = (*cloud)[i].weight;
+  return values;
+}
+
 /** Cloud -> float xyz array, NaN for non-finite points. */
 template <typename PointT>
 void
@@ -256,14 +268,7 @@ void
 WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>::setSourceWeights(
     const WeightCloud::ConstPtr& weights)
 {
-  if (!weights) {
-    source_weights_user_.reset();
-    return;
-  }
-  auto values = std::make_shared<std::vector<float>>(weights->size());
-  for (std::size_t i = 0; i < weights->size(); ++i)
-    (*values)[i] = (*weights)[i].weight;
-  source_weights_user_ = values;
+  source_weights_user_ = detail::weightValues(weights);
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
@@ -279,14 +284,7 @@ void
 WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>::setTargetWeights(
     const WeightCloud::ConstPtr& weights)
 {
-  if (!weights) {
-    target_weights_user_.reset();
-    return;
-  }
-  auto values = std::make_shared<std::vector<float>>(weights->size());
-  for (std::size_t i = 0; i < weights->size(); ++i)
-    (*values)[i] = (*weights)[i].weight;
-  target_weights_user_ = values;
+  target_weights_user_ = detail::weightValues(weights);
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
