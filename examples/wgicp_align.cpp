@@ -64,34 +64,6 @@ printHelp(const char* program)
               program);
 }
 
-/** PCD through the checked reader; PLY through PCL (intensity from 'intensity' or 'scalar_intensity'). */
-Cloud::Ptr
-loadCloud(const std::string& path)
-{
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".pcd")
-    return pcl_wgicp::loadPcd(path);
-  if (ext != ".ply")
-    throw pcl_wgicp::SequenceError(path + ": unknown extension (use .pcd or .ply)");
-  if (!std::filesystem::is_regular_file(path))
-    throw pcl_wgicp::SequenceError(path + ": cannot open for reading");
-  pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPLYFile(path, blob) < 0)
-    throw pcl_wgicp::SequenceError(path + ": PCL could not read this PLY file (corrupt or unsupported)");
-  for (pcl::PCLPointField& f : blob.fields)
-    if (f.name == "scalar_intensity")
-      f.name = "intensity";
-  bool has_xyz = false;
-  for (const pcl::PCLPointField& f : blob.fields)
-    has_xyz = has_xyz || f.name == "x";
-  if (!has_xyz)
-    throw pcl_wgicp::SequenceError(path + ": has no x, y, z vertex properties");
-  Cloud::Ptr cloud(new Cloud);
-  pcl::fromPCLPointCloud2(blob, *cloud);
-  return cloud;
-}
-
 Eigen::Matrix4d
 loadMatrix(const std::string& path)
 {
@@ -166,8 +138,8 @@ main(int argc, char** argv)
       threads = omp_get_max_threads();
     omp_set_num_threads(threads);
 
-    const Cloud::Ptr source_full = loadCloud(argv[1]);
-    const Cloud::Ptr target_full = loadCloud(argv[2]);
+    const Cloud::Ptr source_full = pcl_wgicp::loadCloud(argv[1]);
+    const Cloud::Ptr target_full = pcl_wgicp::loadCloud(argv[2]);
     const Eigen::Matrix4d guess = guess_path.empty() ? Eigen::Matrix4d::Identity() : loadMatrix(guess_path);
 
     const auto t0 = Clock::now();

@@ -74,36 +74,6 @@ printHelp(const char* program)
               program);
 }
 
-/** PCD through the checked reader, KITTI .bin likewise; PLY through PCL. */
-Cloud::Ptr
-loadCloud(const std::string& path)
-{
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".pcd")
-    return pcl_wgicp::loadPcd(path);
-  if (ext == ".bin")
-    return pcl_wgicp::loadKittiBin(path);
-  if (ext != ".ply")
-    throw pcl_wgicp::SequenceError(path + ": unknown extension (use .pcd, .ply or KITTI .bin)");
-  if (!std::filesystem::is_regular_file(path))
-    throw pcl_wgicp::SequenceError(path + ": cannot open for reading");
-  pcl::PCLPointCloud2 blob;
-  if (pcl::io::loadPLYFile(path, blob) < 0)
-    throw pcl_wgicp::SequenceError(path + ": PCL could not read this PLY file (corrupt or unsupported)");
-  for (pcl::PCLPointField& f : blob.fields)
-    if (f.name == "scalar_intensity")
-      f.name = "intensity";
-  bool has_xyz = false;
-  for (const pcl::PCLPointField& f : blob.fields)
-    has_xyz = has_xyz || f.name == "x";
-  if (!has_xyz)
-    throw pcl_wgicp::SequenceError(path + ": has no x, y, z vertex properties");
-  Cloud::Ptr cloud(new Cloud);
-  pcl::fromPCLPointCloud2(blob, *cloud);
-  return cloud;
-}
-
 Cloud::Ptr
 downsample(const Cloud::Ptr& cloud, double voxel)
 {
@@ -259,7 +229,7 @@ main(int argc, char** argv)
     omp_set_num_threads(threads);
     pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); // our errors are one line, PCL's are not
 
-    const Cloud::Ptr full = loadCloud(argv[1]);
+    const Cloud::Ptr full = pcl_wgicp::loadCloud(argv[1]);
     const auto t0 = Clock::now();
     const Cloud::Ptr cloud = downsample(full, voxel);
     std::size_t finite = 0;

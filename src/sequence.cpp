@@ -2,6 +2,8 @@
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/conversions.h>
 
 #include <Eigen/LU>
 
@@ -576,6 +578,43 @@ LidarSequence::load(std::size_t i) const
   cloud->header.seq = static_cast<std::uint32_t>(i);
   cloud->header.frame_id = "velodyne";
   return cloud;
+}
+
+pcl::PointCloud<pcl::PointXYZI>::Ptr
+loadPly(const std::string& path)
+{
+  if (!std::filesystem::is_regular_file(path))
+    throw SequenceError(path + ": cannot open for reading");
+  pcl::PCLPointCloud2 blob;
+  if (pcl::io::loadPLYFile(path, blob) < 0)
+    throw SequenceError(path + ": PCL could not read this PLY file (corrupt or unsupported)");
+  for (pcl::PCLPointField& f : blob.fields)
+    if (f.name == "scalar_intensity")
+      f.name = "intensity";
+  bool has_xyz = false;
+  for (const pcl::PCLPointField& f : blob.fields)
+    has_xyz = has_xyz || f.name == "x";
+  if (!has_xyz)
+    throw SequenceError(path + ": has no x, y, z vertex properties");
+  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZI>);
+  pcl::fromPCLPointCloud2(blob, *cloud);
+  return cloud;
+}
+
+pcl::PointCloud<pcl::PointXYZI>::Ptr
+loadCloud(const std::string& path)
+{
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
+    return static_cast<char>(std::tolower(c));
+  });
+  if (ext == ".pcd")
+    return loadPcd(path);
+  if (ext == ".ply")
+    return loadPly(path);
+  if (ext == ".bin")
+    return loadKittiBin(path);
+  throw SequenceError(path + ": unknown extension (use .pcd, .ply or KITTI .bin)");
 }
 
 } // namespace pcl_wgicp

@@ -58,6 +58,20 @@ saveKittiBin(const std::string& path, const pcl::PointCloud<pcl::PointXYZI>& clo
 pcl::PointCloud<pcl::PointXYZI>::Ptr
 loadPcd(const std::string& path);
 
+/** \brief Read a PLY file into x, y, z, intensity (intensity from an `intensity` or
+  * `scalar_intensity` vertex property, else 0).
+  * \throws SequenceError naming the file when it is missing, unreadable or has no x, y, z
+  */
+pcl::PointCloud<pcl::PointXYZI>::Ptr
+loadPly(const std::string& path);
+
+/** \brief Read one cloud by extension: .pcd (loadPcd), .ply (loadPly) or KITTI .bin
+  * (loadKittiBin), case-insensitive.
+  * \throws SequenceError naming the file, also for an unknown extension
+  */
+pcl::PointCloud<pcl::PointXYZI>::Ptr
+loadCloud(const std::string& path);
+
 /** \brief Read a KITTI pose file: one pose a line, 12 finite numbers (row-major 3×4).
   * Blank lines are allowed only at the end of the file.
   * \throws SequenceError naming the file and line for a wrong count, a non-number, a non-finite
