@@ -2,6 +2,7 @@
 // covariances identical to the ones the registration computes itself.
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
+#include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/wgicp.h>
 
 #include <gtest/gtest.h>
@@ -171,8 +172,17 @@ TEST(PointWeightEstimation, WeightsAreTheNetworkOnTheFeatures)
   core::WeightNetwork<float> net = core::makeNetwork<float>(model);
   Eigen::VectorXf w;
   net.forward(x, w);
+  // By default the outputs go through the rejection transform the model was
+  // trained with, sigmoid((w - mean) / std); without it they are the network's.
+  ASSERT_TRUE(est.getWeightNormalization());
+  const Eigen::VectorXd expected = core::sigmoidRejection(w.cast<double>()).weights;
   for (int i = 0; i < 3000; ++i)
-    ASSERT_EQ(out[i].weight, w(i)) << i;
+    ASSERT_EQ(out[i].weight, static_cast<float>(expected(i))) << i;
+  est.setWeightNormalization(false);
+  pcl::PointCloud<PointWeight> raw;
+  est.compute(raw);
+  for (int i = 0; i < 3000; ++i)
+    ASSERT_EQ(raw[i].weight, w(i)) << i;
   // A ground point: planar with a vertical normal; range and height as built.
   const int g = 0;
   EXPECT_GT(x(5, g), 0.5f);

@@ -118,6 +118,23 @@ public:
     network_.setNumberOfThreads(static_cast<int>(threads));
   }
 
+  /** \brief Whether the network's outputs w are passed through the rejection
+   * transform w' = sigmoid((w - mean w) / std w) over the cloud's valid points
+   * (default true). This is the transform the weights are trained through
+   * (train/trainer.h): the shipped model's outputs are meant to be used that way.
+   * The order of the points by weight is the same either way, so a rejection ratio
+   * drops the same points. false gives the raw network outputs. */
+  void setWeightNormalization(bool normalize)
+  {
+    normalize_weights_ = normalize;
+  }
+
+  /** \brief The weight-normalisation setting. */
+  bool getWeightNormalization() const
+  {
+    return normalize_weights_;
+  }
+
   /** \brief The GICP-regularised covariances of the last compute(), one per input
    * point (indexed like the input cloud; identity for invalid points), to pass to
    * the registration's setSourceCovariances / setTargetCovariances. A new vector
@@ -163,6 +180,7 @@ private:
   core::Model model_;
   core::WeightNetwork<float> network_;
   bool has_model_ = false;
+  bool normalize_weights_ = true;
   bool with_intensity_ = false;
   double epsilon_ = 1e-3;
   unsigned int threads_ = 1;

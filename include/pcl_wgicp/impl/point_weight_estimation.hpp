@@ -4,6 +4,7 @@
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
+#include <pcl_wgicp/core/training_losses.h>
 
 #include <pcl/common/copy_point.h>
 #include <pcl/console/print.h>
@@ -219,6 +220,8 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
   }
   network_.setNumberOfThreads(threads);
   network_.forward(features_, weights_);
+  if (normalize_weights_ && weights_.size() > 0)
+    weights_ = core::sigmoidRejection(weights_.cast<double>()).weights.cast<float>();
 
   output.is_dense = true;
   std::size_t next = 0;

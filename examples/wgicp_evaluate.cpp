@@ -1,0 +1,507 @@
+/*
+ * wgicp_evaluate — does the learned weighting earn its keep? (docs/RESULTS.md)
+ *
+ *   wgicp_evaluate -data ../shared/data -out docs/results
+ *
+ * On data never used in training — real frames [55, 77) of kitti_raw_0005_even (reference poses)
+ * and simulated drives with seeds 301-303 on KITTI trajectories 05, 07, 08 (exact poses) — it runs
+ * frame-to-frame odometry (constant-velocity guesses) with our registration
+ *   plain       no weights (every point 1), k_d = 1 and the evaluation k_d
+ *   learned     the model's weights (as PointWeightEstimation outputs them), rejection 0-75 %
+ *   learned_rank  the model's ranking for the rejection, every kept point weighted ~1
+ *   random      random rejection at 25/50/75 %, several seeds
+ *   planarity   keep the most planar points (the geometric heuristic) at 25/50/75 %
+ * and writes per_frame.csv, summary.csv, summary.md (tables and the targets) and
+ * error_vs_rejection.svg. Every method sees the same downsampled scans and covariances.
+ */
+#include <pcl_wgicp/core/model_io.h>
+#include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/model_path.h>
+#include <pcl_wgicp/train/dataset.h>
+#include <pcl_wgicp/train/trainer.h>
+#include <pcl_wgicp/wgicp.h>
+
+#include <pcl/console/parse.h>
+#include <pcl/console/print.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Registration = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
+
+void
+printHelp(const char* program)
+{
+  std::printf(
+      "Usage: %s -out <folder> [options]\n"
+      "Compares plain, learned, random and geometric weighting on held-out real and simulated data.\n"
+      "  -out <folder>         results folder (created): per_frame.csv, summary.csv, summary.md,\n"
+      "                        error_vs_rejection.svg\n"
+      "  -model <file|name>    weight model (default: the default model)\n"
+      "  -data <folder>        data folder (default $PCL_WGICP_DATA_DIR, else ../shared/data);\n"
+      "                        without it only the simulated drives (built-in path) are used\n"
+      "  -voxel <m>            voxel size (default 0.5)\n"
+      "  -kd <k>               soft correspondences of the compared runs (default 3)\n"
+      "  -tau <m>              soft-correspondence scale (default 0.5)\n"
+      "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
+      "  -seeds <n>            random-rejection seeds (default 3)\n"
+      "  -sim_frames <n>       frames per simulated drive (default 40)\n"
+      "  -threads <n>          threads (default: all cores)\n"
+      "  -h                    this help\n",
+      program);
+}
+
+[[noreturn]] void
+failWith(const std::string& message)
+{
+  std::fflush(stdout);
+  std::fprintf(stderr, "wgicp_evaluate: %s\n", message.c_str());
+  std::exit(1);
+}
+
+double
+msSince(Clock::time_point t0)
+{
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/** What every method shares for one frame. */
+struct Frame {
+  pcl_wgicp::train::Cloud::Ptr cloud;
+  pcl_wgicp::train::CloudFeatures features;
+  std::vector<float> learned;   // deployed weights of the model
+  double ms_neighbourhoods = 0.0;
+  double ms_network = 0.0;
+};
+
+struct Method {
+  std::string kind;   // plain, learned, learned_rank, random, planarity
+  double ratio = 0.0;
+  int seed = 0;
+  int kd = 3;
+  std::string label() const
+  {
+    std::ostringstream s;
+    s << kind;
+    if (kind == "plain")
+      s << " (k_d " << kd << ")";
+    else
+      s << " " << static_cast<int>(std::lround(ratio * 100)) << "%";
+    if (kind == "random")
+      s << " seed " << seed;
+    return s.str();
+  }
+};
+
+/** Weights of a frame for a method; empty = none (plain). */
+std::vector<float>
+weightsFor(const Method& m, const Frame& f, std::size_t frame_index)
+{
+  const std::size_t n = f.cloud->size();
+  std::vector<float> w;
+  if (m.kind == "learned")
+    return f.learned;
+  if (m.kind == "learned_rank") {
+    w.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      w[i] = 0.99f + 0.01f * f.learned[i];
+  } else if (m.kind == "random") {
+    std::mt19937 rng(static_cast<std::uint32_t>(1000003u * static_cast<unsigned>(m.seed) + frame_index));
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    w.resize(n);
+    for (auto& x : w)
+      x = 0.99f + 0.01f * u(rng);
+  } else if (m.kind == "planarity") {
+    w.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      w[i] = 0.99f + 0.01f * f.features.features(5, static_cast<Eigen::Index>(i));
+  }
+  return w;
+}
+
+struct FrameResult {
+  double rpe_t = 0.0, rpe_r = 0.0, ms_align = 0.0;
+  bool converged = false;
+};
+
+struct RunResult {
+  std::vector<FrameResult> frames;
+  pcl_wgicp::PoseVector estimate;
+};
+
+RunResult
+runOdometry(const Method& m, const std::vector<Frame>& frames, const pcl_wgicp::train::Sequence& seq,
+            double tau, double max_corr, int threads)
+{
+  Registration reg;
+  reg.setNumberOfThreads(static_cast<unsigned int>(threads));
+  reg.setSoftCorrespondences(m.kd);
+  reg.setSoftCorrespondenceScale(tau);
+  reg.setMaxCorrespondenceDistance(max_corr);
+  reg.setRejectionRatio(m.kind == "plain" ? 0.0 : m.ratio);
+  RunResult out;
+  out.estimate.push_back(Eigen::Matrix4d::Identity());
+  Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
+  std::vector<float> previous_weights = weightsFor(m, frames[0], 0);
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    std::vector<float> weights = weightsFor(m, frames[i], i);
+    const auto t0 = Clock::now();
+    reg.setInputTarget(frames[i - 1].cloud);
+    reg.setTargetCovariances(frames[i - 1].features.covariances);
+    reg.setInputSource(frames[i].cloud);
+    reg.setSourceCovariances(frames[i].features.covariances);
+    if (weights.empty()) {
+      reg.clearSourceWeights();
+      reg.clearTargetWeights();
+    } else {
+      reg.setTargetWeights(previous_weights);
+      reg.setSourceWeights(weights);
+    }
+    pcl_wgicp::train::Cloud aligned;
+    reg.align(aligned, velocity);
+    FrameResult r;
+    r.ms_align = msSince(t0);
+    r.converged = reg.hasConverged();
+    Eigen::Matrix4d T = reg.getFinalTransformation();
+    if (!T.allFinite())
+      T = velocity;
+    pcl_wgicp::train::poseError(T, pcl_wgicp::train::relativePose(seq, i - 1, i), r.rpe_t, r.rpe_r);
+    out.frames.push_back(r);
+    out.estimate.push_back(out.estimate.back() * T);
+    velocity = T;
+    previous_weights = std::move(weights);
+  }
+  return out;
+}
+
+struct Summary {
+  std::vector<double> rpe_t, rpe_r;
+  double ms_neighbourhoods = 0.0, ms_network = 0.0, ms_align = 0.0;
+  int frames = 0, failures = 0;
+  std::vector<double> drift; // t_rel per sequence, %
+  double meanT() const { return pcl_wgicp::summarizeErrors(rpe_t).mean; }
+  double meanR() const { return pcl_wgicp::summarizeErrors(rpe_r).mean; }
+  double msTotal() const { return (ms_neighbourhoods + ms_network + ms_align) / std::max(frames, 1); }
+};
+
+std::string
+fmt(const char* f, double v)
+{
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+/** Mean translational RPE (cm) of a kind at a ratio over its seeds: mean, min, max. */
+struct Band {
+  double mean = NAN, lo = NAN, hi = NAN;
+};
+
+void
+writeSvg(const std::string& path, const std::vector<std::string>& datasets,
+         const std::map<std::string, std::map<std::string, std::map<double, Band>>>& curves,
+         const std::map<std::string, double>& plain)
+{
+  const double W = 460, H = 320, left = 60, right = 20, top = 40, bottom = 50;
+  std::ofstream svg(path);
+  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W * datasets.size() << "' height='" << H
+      << "' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='white'/>\n";
+  const std::map<std::string, std::string> colour{ { "learned", "#d62728" },
+                                                   { "random", "#7f7f7f" },
+                                                   { "planarity", "#1f77b4" },
+                                                   { "learned_rank", "#ff9896" } };
+  for (std::size_t d = 0; d < datasets.size(); ++d) {
+    const double ox = W * d;
+    const auto& c = curves.at(datasets[d]);
+    double ymax = plain.at(datasets[d]);
+    for (const auto& kv : c)
+      for (const auto& p : kv.second)
+        if (std::isfinite(p.second.hi))
+          ymax = std::max(ymax, p.second.hi);
+    ymax *= 1.1;
+    const auto X = [&](double r) { return ox + left + (W - left - right) * r / 0.75; };
+    const auto Y = [&](double v) { return top + (H - top - bottom) * (1.0 - v / ymax); };
+    svg << "<text x='" << ox + W / 2 << "' y='20' text-anchor='middle' font-weight='bold'>"
+        << datasets[d] << "</text>\n";
+    svg << "<line x1='" << X(0) << "' y1='" << Y(0) << "' x2='" << X(0.75) << "' y2='" << Y(0)
+        << "' stroke='black'/>\n<line x1='" << X(0) << "' y1='" << Y(0) << "' x2='" << X(0)
+        << "' y2='" << Y(ymax) << "' stroke='black'/>\n";
+    for (double r : { 0.0, 0.25, 0.5, 0.75 })
+      svg << "<text x='" << X(r) << "' y='" << Y(0) + 16 << "' text-anchor='middle'>"
+          << static_cast<int>(r * 100) << "%</text>\n";
+    for (int k = 0; k <= 4; ++k) {
+      const double v = ymax * k / 4.0;
+      svg << "<text x='" << X(0) - 6 << "' y='" << Y(v) + 4 << "' text-anchor='end'>" << fmt("%.2f", v)
+          << "</text>\n";
+    }
+    svg << "<text x='" << ox + W / 2 << "' y='" << H - 12 << "' text-anchor='middle'>rejected points</text>\n";
+    svg << "<text x='" << ox + 14 << "' y='" << H / 2 << "' transform='rotate(-90 " << ox + 14 << " "
+        << H / 2 << ")' text-anchor='middle'>mean translational RPE (cm)</text>\n";
+    svg << "<line x1='" << X(0) << "' y1='" << Y(plain.at(datasets[d])) << "' x2='" << X(0.75)
+        << "' y2='" << Y(plain.at(datasets[d]))
+        << "' stroke='black' stroke-dasharray='5,4'/><text x='" << X(0.75) << "' y='"
+        << Y(plain.at(datasets[d])) - 4 << "' text-anchor='end'>plain GICP</text>\n";
+    int legend = 0;
+    for (const auto& kv : c) {
+      const std::string& col = colour.count(kv.first) ? colour.at(kv.first) : "black";
+      std::ostringstream pts;
+      for (const auto& p : kv.second) {
+        pts << X(p.first) << "," << Y(p.second.mean) << " ";
+        if (p.second.hi > p.second.lo)
+          svg << "<line x1='" << X(p.first) << "' y1='" << Y(p.second.lo) << "' x2='" << X(p.first)
+              << "' y2='" << Y(p.second.hi) << "' stroke='" << col << "'/>\n";
+        svg << "<circle cx='" << X(p.first) << "' cy='" << Y(p.second.mean) << "' r='3' fill='" << col
+            << "'/>\n";
+      }
+      svg << "<polyline points='" << pts.str() << "' fill='none' stroke='" << col
+          << "' stroke-width='2'/>\n";
+      svg << "<text x='" << X(0) + 10 << "' y='" << top + 14 * legend++ << "' fill='" << col << "'>"
+          << kv.first << "</text>\n";
+    }
+  }
+  svg << "</svg>\n";
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  if (pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+    printHelp(argv[0]);
+    return 0;
+  }
+  try {
+    std::string out, model_name, data;
+    if (const char* env = std::getenv("PCL_WGICP_DATA_DIR"))
+      data = env;
+    if (data.empty())
+      data = "../shared/data";
+    double voxel = 0.5, tau = 0.5, max_corr = 1.5;
+    int kd = 3, seeds = 3, threads = 0, sim_frames = 40;
+    pcl::console::parse_argument(argc, argv, "-out", out);
+    pcl::console::parse_argument(argc, argv, "-model", model_name);
+    pcl::console::parse_argument(argc, argv, "-data", data);
+    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
+    pcl::console::parse_argument(argc, argv, "-kd", kd);
+    pcl::console::parse_argument(argc, argv, "-tau", tau);
+    pcl::console::parse_argument(argc, argv, "-max_corr", max_corr);
+    pcl::console::parse_argument(argc, argv, "-seeds", seeds);
+    pcl::console::parse_argument(argc, argv, "-sim_frames", sim_frames);
+    pcl::console::parse_argument(argc, argv, "-threads", threads);
+    if (out.empty())
+      failWith("-out <folder> is required (-h for help)");
+    if (!(voxel >= 0.05 && voxel <= 5.0))
+      failWith("-voxel must be between 0.05 and 5 m");
+    if (kd < 1 || kd > 10 || seeds < 1 || seeds > 20 || sim_frames < 3 || threads < 0)
+      failWith("-kd in 1..10, -seeds in 1..20, -sim_frames >= 3 and -threads >= 0 are required");
+    if (!(tau > 0.0 && max_corr > 0.0))
+      failWith("-tau and -max_corr must be positive");
+    threads = threads > 0 ? threads : std::max(1, omp_get_max_threads());
+    omp_set_num_threads(threads);
+    std::filesystem::create_directories(out);
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+
+    const std::string model_path = pcl_wgicp::resolveModelPath(model_name);
+    const pcl_wgicp::core::Model model = pcl_wgicp::core::loadModel(model_path);
+    if (model.feature_names != pcl_wgicp::core::pointFeatureNames(false))
+      failWith(model_path + ": the model needs features other than the 10 geometric ones");
+    pcl_wgicp::core::WeightNetwork<float> network = pcl_wgicp::core::makeNetwork<float>(model);
+    network.setNumberOfThreads(threads);
+    std::printf("model %s\n", model_path.c_str());
+
+    // --- held-out data ---
+    const pcl_wgicp::train::DataSplits splits;
+    const bool have_data = std::ifstream(data + "/README.md").good();
+    std::vector<std::pair<std::string, std::vector<pcl_wgicp::train::Sequence>>> datasets;
+    if (have_data) {
+      const std::string real = data + "/kitti_raw_0005_even";
+      datasets.push_back({ "real (held-out frames)",
+                           { pcl_wgicp::train::loadRealSequence(real, real + "/poses_reference.txt",
+                                                                splits.real_test_first,
+                                                                splits.real_test_last, voxel) } });
+    } else {
+      std::printf("no data folder at %s: simulated drives on the built-in path only\n", data.c_str());
+    }
+    {
+      std::vector<pcl_wgicp::train::Sequence> sims;
+      for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_test) {
+        drive.frames = static_cast<std::size_t>(sim_frames);
+        sims.push_back(pcl_wgicp::train::simulateDrive(drive, have_data ? data : std::string(),
+                                                       pcl_wgicp::LidarSimulatorParameters(), voxel));
+      }
+      datasets.push_back({ "simulated (unseen seeds)", std::move(sims) });
+    }
+
+    std::vector<Method> methods;
+    methods.push_back({ "plain", 0.0, 0, 1 });
+    methods.push_back({ "plain", 0.0, 0, kd });
+    for (double r : { 0.0, 0.25, 0.5, 0.75 })
+      methods.push_back({ "learned", r, 0, kd });
+    for (double r : { 0.25, 0.5, 0.75 })
+      methods.push_back({ "learned_rank", r, 0, kd });
+    for (double r : { 0.25, 0.5, 0.75 })
+      for (int s = 1; s <= seeds; ++s)
+        methods.push_back({ "random", r, s, kd });
+    for (double r : { 0.25, 0.5, 0.75 })
+      methods.push_back({ "planarity", r, 0, kd });
+
+    std::ofstream per_frame(out + "/per_frame.csv");
+    per_frame << "dataset,sequence,method,kind,ratio,seed,kd,frame,converged,rpe_t_m,rpe_r_deg,"
+                 "ms_neighbourhoods,ms_network,ms_align,points\n";
+    std::map<std::string, std::map<std::string, Summary>> summaries; // dataset -> label -> summary
+    for (const auto& dataset : datasets) {
+      for (const auto& seq : dataset.second) {
+        std::printf("%s: %s, %zu frames, %zu points in the first\n", dataset.first.c_str(),
+                    seq.name.c_str(), seq.clouds.size(), seq.clouds[0]->size());
+        std::vector<Frame> frames(seq.clouds.size());
+        for (std::size_t i = 0; i < frames.size(); ++i) {
+          Frame& f = frames[i];
+          f.cloud = seq.clouds[i];
+          std::string error;
+          auto t0 = Clock::now();
+          if (!pcl_wgicp::train::computeCloudFeatures(*f.cloud, 20, 1e-3, threads, f.features, error))
+            failWith(seq.name + " frame " + std::to_string(i) + ": " + error);
+          f.ms_neighbourhoods = msSince(t0);
+          t0 = Clock::now();
+          f.learned = pcl_wgicp::train::deployedWeights(network, f.features.features);
+          f.ms_network = msSince(t0);
+        }
+        for (const Method& m : methods) {
+          const RunResult run = runOdometry(m, frames, seq, tau, max_corr, threads);
+          Summary& s = summaries[dataset.first][m.label()];
+          for (std::size_t i = 1; i < frames.size(); ++i) {
+            const FrameResult& r = run.frames[i - 1];
+            const bool learned = m.kind == "learned" || m.kind == "learned_rank";
+            s.rpe_t.push_back(r.rpe_t);
+            s.rpe_r.push_back(r.rpe_r);
+            s.ms_neighbourhoods += frames[i].ms_neighbourhoods;
+            s.ms_network += learned ? frames[i].ms_network : 0.0;
+            s.ms_align += r.ms_align;
+            ++s.frames;
+            s.failures += r.converged ? 0 : 1;
+            per_frame << '"' << dataset.first << "\",\"" << seq.name << "\",\"" << m.label() << "\","
+                      << m.kind << ',' << m.ratio << ',' << m.seed << ',' << m.kd << ',' << i << ','
+                      << (r.converged ? 1 : 0) << ',' << r.rpe_t << ',' << r.rpe_r << ','
+                      << frames[i].ms_neighbourhoods << ',' << (learned ? frames[i].ms_network : 0.0)
+                      << ',' << r.ms_align << ',' << frames[i].cloud->size() << '\n';
+          }
+          const pcl_wgicp::DriftMetrics drift = pcl_wgicp::computeSegmentDrift(
+              seq.poses, run.estimate, pcl_wgicp::shortSegmentLengths(), 1);
+          if (drift.num_segments > 0)
+            s.drift.push_back(drift.translation_percent);
+          std::fprintf(stderr, "\r  %-28s mean RPE %.2f cm   ", m.label().c_str(),
+                       100.0 * pcl_wgicp::summarizeErrors(std::vector<double>(
+                                   s.rpe_t.end() - static_cast<std::ptrdiff_t>(run.frames.size()),
+                                   s.rpe_t.end())).mean);
+        }
+        std::fprintf(stderr, "\n");
+      }
+    }
+
+    // --- summary ---
+    std::ofstream csv(out + "/summary.csv");
+    csv << "dataset,method,frames,failures,rpe_t_mean_cm,rpe_t_median_cm,rpe_r_mean_deg,t_rel_short_pct,"
+           "ms_neighbourhoods,ms_network,ms_align,ms_total\n";
+    std::ostringstream md;
+    md << "Model `" << std::filesystem::path(model_path).filename().string() << "`, voxel " << voxel
+       << " m, evaluation k_d " << kd << ", tau " << tau << " m, max correspondence " << max_corr
+       << " m, " << threads << " threads. RPE: frame-to-frame relative pose error; t_rel: KITTI "
+       << "drift over 5-50 m segments (mean over sequences); times per frame.\n";
+    std::map<std::string, std::map<std::string, std::map<double, Band>>> curves;
+    std::map<std::string, double> plain_t;
+    std::vector<std::string> names;
+    for (const auto& dataset : datasets) {
+      const std::string& d = dataset.first;
+      names.push_back(d);
+      md << "\n### " << d << "\n\n| method | frames | not conv. | RPE t mean (cm) | RPE t median (cm) | "
+            "RPE r mean (°) | t_rel 5-50 m (%) | neighbourhoods (ms) | network (ms) | align (ms) | total (ms) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|\n";
+      std::map<std::string, std::map<double, std::vector<double>>> by_kind;
+      std::map<std::string, std::map<double, std::vector<double>>> time_by_kind;
+      for (const Method& m : methods) {
+        const Summary& s = summaries[d][m.label()];
+        const pcl_wgicp::ErrorSummary t = pcl_wgicp::summarizeErrors(s.rpe_t);
+        double drift = 0.0;
+        for (double x : s.drift)
+          drift += x / static_cast<double>(s.drift.size());
+        const std::string drift_s = s.drift.empty() ? "" : fmt("%.2f", drift);
+        csv << '"' << d << "\",\"" << m.label() << "\"," << s.frames << ',' << s.failures << ','
+            << 100 * t.mean << ',' << 100 * t.median << ',' << s.meanR() << ',' << drift_s << ','
+            << s.ms_neighbourhoods / s.frames << ',' << s.ms_network / s.frames << ','
+            << s.ms_align / s.frames << ',' << s.msTotal() << '\n';
+        md << "| " << m.label() << " | " << s.frames << " | " << s.failures << " | "
+           << fmt("%.3f", 100 * t.mean) << " | " << fmt("%.3f", 100 * t.median) << " | "
+           << fmt("%.4f", s.meanR()) << " | " << drift_s << " | "
+           << fmt("%.1f", s.ms_neighbourhoods / s.frames) << " | " << fmt("%.1f", s.ms_network / s.frames)
+           << " | " << fmt("%.1f", s.ms_align / s.frames) << " | " << fmt("%.1f", s.msTotal()) << " |\n";
+        if (m.kind == "plain" && m.kd == kd) {
+          plain_t[d] = 100 * t.mean;
+          by_kind["plain"][0.0].push_back(100 * t.mean);
+          time_by_kind["plain"][0.0].push_back(s.msTotal());
+        } else if (m.kind != "plain") {
+          by_kind[m.kind][m.ratio].push_back(100 * t.mean);
+          time_by_kind[m.kind][m.ratio].push_back(s.msTotal());
+        }
+      }
+      for (const auto& kind : by_kind)
+        if (kind.first != "plain")
+          for (const auto& p : kind.second) {
+            Band b;
+            b.lo = *std::min_element(p.second.begin(), p.second.end());
+            b.hi = *std::max_element(p.second.begin(), p.second.end());
+            b.mean = 0.0;
+            for (double v : p.second)
+              b.mean += v / static_cast<double>(p.second.size());
+            curves[d][kind.first][p.first] = b;
+          }
+      // Targets.
+      const double plain = plain_t[d];
+      const double plain_ms = time_by_kind["plain"][0.0][0];
+      md << "\nTargets on " << d << " (mean translational RPE):\n\n";
+      for (double r : { 0.25, 0.5, 0.75 }) {
+        const double l = curves[d]["learned"][r].mean;
+        const double rnd = curves[d]["random"][r].mean;
+        const double hr = curves[d]["planarity"][r].mean;
+        md << "- " << static_cast<int>(r * 100) << " %: learned " << fmt("%.3f", l) << " cm vs random "
+           << fmt("%.3f", rnd) << " (seeds " << fmt("%.3f", curves[d]["random"][r].lo) << "–"
+           << fmt("%.3f", curves[d]["random"][r].hi) << ") and planarity " << fmt("%.3f", hr)
+           << ": " << (l < rnd && l < hr ? "**beats both**" : "**does not beat both**") << "\n";
+      }
+      const double l25 = curves[d]["learned"][0.25].mean, l50 = curves[d]["learned"][0.5].mean;
+      const double ms50 = time_by_kind["learned"][0.5][0];
+      md << "- 25 %: learned " << fmt("%.3f", l25) << " cm vs plain " << fmt("%.3f", plain) << " cm → "
+         << (l25 <= plain ? "**met**" : "**missed**") << "\n";
+      md << "- 50 %: learned " << fmt("%.3f", l50) << " cm = " << fmt("%.2f", l50 / plain)
+         << "× plain (≤ 1.10: " << (l50 <= 1.1 * plain ? "**met**" : "**missed**") << "); frame time "
+         << fmt("%.1f", ms50) << " vs " << fmt("%.1f", plain_ms) << " ms = " << fmt("%.2f", ms50 / plain_ms)
+         << "× (≤ 0.70: " << (ms50 <= 0.7 * plain_ms ? "**met**" : "**missed**") << ")\n";
+    }
+    std::ofstream(out + "/summary.md") << md.str();
+    writeSvg(out + "/error_vs_rejection.svg", names, curves, plain_t);
+    std::printf("%s", md.str().c_str());
+    std::printf("wrote %s/{per_frame.csv,summary.csv,summary.md,error_vs_rejection.svg}\n", out.c_str());
+    return 0;
+  }
+  catch (const std::exception& e) {
+    failWith(e.what());
+  }
+}

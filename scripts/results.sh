@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Reproduces docs/RESULTS.md: builds wgicp_evaluate and runs it with the shipped default model on
+# the held-out data (real frames [55, 77) of ../shared/data/kitti_raw_0005_even and simulated
+# drives with unseen seeds), writing docs/results/{summary.md,summary.csv,per_frame.csv,
+# error_vs_rejection.svg}. Extra arguments go to wgicp_evaluate (e.g. -model my.wgnn -seeds 5).
+# Timings depend on the machine and its load: run it on a quiet machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install_deps.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+cmake --build build -j"$(nproc)" --target wgicp_evaluate
+build/examples/wgicp_evaluate -out docs/results -threads 2 "$@"

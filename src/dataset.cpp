@@ -1,0 +1,164 @@
+// Training and evaluation data: sequences in memory and per-cloud features.
+#include <pcl_wgicp/train/dataset.h>
+
+#include <pcl_wgicp/core/point_features.h>
+
+#include <pcl/filters/voxel_grid.h>
+
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <string>
+
+namespace pcl_wgicp
+{
+namespace train
+{
+
+Cloud::Ptr
+downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel)
+{
+  Cloud::Ptr finite(new Cloud);
+  finite->reserve(cloud.size());
+  for (const auto& p : cloud)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
+      finite->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  finite->width = static_cast<std::uint32_t>(finite->size());
+  finite->height = 1;
+  finite->is_dense = true;
+  if (voxel <= 0.0)
+    return finite;
+  Cloud::Ptr out(new Cloud);
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
+  grid.setInputCloud(finite);
+  grid.filter(*out);
+  return out;
+}
+
+Sequence
+loadRealSequence(const std::string& folder,
+                 const std::string& poses_path,
+                 std::size_t first,
+                 std::size_t last,
+                 double voxel)
+{
+  const LidarSequence sequence(folder);
+  const PoseVector poses = loadKittiPoses(poses_path);
+  if (poses.size() != sequence.size())
+    throw SequenceError(poses_path + ": " + std::to_string(poses.size()) + " poses for "
+                        + std::to_string(sequence.size()) + " frames in " + folder);
+  last = std::min(last, sequence.size());
+  if (first >= last)
+    throw SequenceError(folder + ": the frame range [" + std::to_string(first) + ", "
+                        + std::to_string(last) + ") is empty");
+  Sequence out;
+  out.name = "real[" + std::to_string(first) + "," + std::to_string(last) + ")";
+  out.exact_poses = false;
+  const Eigen::Matrix4d origin_inverse = poses[first].inverse();
+  for (std::size_t i = first; i < last; ++i) {
+    out.clouds.push_back(downsample(*sequence.load(i), voxel));
+    out.poses.push_back(origin_inverse * poses[i]);
+  }
+  return out;
+}
+
+PoseVector
+simulatorPath(const std::string& trajectory_path, std::size_t start, std::size_t frames)
+{
+  if (trajectory_path.empty()) {
+    const PoseVector path = LidarSimulator::builtinPath(start + frames);
+    return PoseVector(path.begin() + static_cast<std::ptrdiff_t>(start), path.end());
+  }
+  const PoseVector poses
+      = cameraToLidarPoses(loadKittiPoses(trajectory_path), kitti00VelodyneToCamera());
+  if (start + frames > poses.size())
+    throw SequenceError(trajectory_path + ": " + std::to_string(poses.size())
+                        + " poses, fewer than the " + std::to_string(start + frames)
+                        + " asked for");
+  return PoseVector(poses.begin() + static_cast<std::ptrdiff_t>(start),
+                    poses.begin() + static_cast<std::ptrdiff_t>(start + frames));
+}
+
+Sequence
+simulateSequence(const PoseVector& path,
+                 const LidarSimulatorParameters& parameters,
+                 double voxel,
+                 const std::string& name)
+{
+  const LidarSimulator simulator(path, parameters);
+  Sequence out;
+  out.name = name;
+  out.exact_poses = true;
+  out.poses = simulator.getPoses();
+  for (std::size_t i = 0; i < simulator.size(); ++i)
+    out.clouds.push_back(downsample(*simulator.simulateFrame(i).cloud, voxel));
+  return out;
+}
+
+Sequence
+simulateDrive(const SimulatedDrive& drive,
+              const std::string& data_dir,
+              const LidarSimulatorParameters& parameters,
+              double voxel)
+{
+  std::string trajectory;
+  if (!data_dir.empty() && !drive.trajectory.empty()) {
+    const std::string path = data_dir + "/kitti_odometry_poses/" + drive.trajectory;
+    if (std::ifstream(path).good())
+      trajectory = path;
+  }
+  LidarSimulatorParameters p = parameters;
+  p.seed = drive.seed;
+  const std::string name = "sim seed " + std::to_string(drive.seed) + " on "
+                           + (trajectory.empty() ? std::string("the built-in path")
+                                                 : "KITTI " + drive.trajectory)
+                           + " [" + std::to_string(drive.start) + ","
+                           + std::to_string(drive.start + drive.frames) + ")";
+  return simulateSequence(simulatorPath(trajectory, drive.start, drive.frames), p, voxel, name);
+}
+
+Eigen::Matrix4d
+relativePose(const Sequence& sequence, std::size_t target, std::size_t source)
+{
+  return sequence.poses.at(target).inverse() * sequence.poses.at(source);
+}
+
+bool
+computeCloudFeatures(const Cloud& cloud,
+                     int k,
+                     double covariance_epsilon,
+                     int threads,
+                     CloudFeatures& out,
+                     std::string& error)
+{
+  const std::size_t n = cloud.size();
+  out.points.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    out.points[i] = Eigen::Vector3f(cloud[i].x, cloud[i].y, cloud[i].z);
+  core::KdTree tree;
+  tree.build(out.points);
+  out.covariances = std::make_shared<core::Matrix3dVector>();
+  if (!core::computeCovariances(
+          tree, out.points, k, covariance_epsilon, threads, *out.covariances, &out.eigen)) {
+    error = "the cloud has " + std::to_string(tree.size()) + " finite points, fewer than k = "
+            + std::to_string(k);
+    return false;
+  }
+  if (tree.size() != n) {
+    error = "the cloud has non-finite points";
+    return false;
+  }
+  out.features.resize(core::kNumGeometricFeatures, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i)
+    core::computePointFeatures(out.points[i].cast<double>(),
+                               out.eigen[i].eigenvalues,
+                               out.eigen[i].normal,
+                               out.features.col(static_cast<Eigen::Index>(i)).data());
+  return true;
+}
+
+} // namespace train
+} // namespace pcl_wgicp

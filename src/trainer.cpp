@@ -1,0 +1,461 @@
+// The training loop of the weight network (train/trainer.h).
+#include <pcl_wgicp/train/trainer.h>
+
+#include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/core/se3.h>
+#include <pcl_wgicp/core/training_losses.h>
+#include <pcl_wgicp/wgicp.h>
+
+#include <pcl/common/transforms.h>
+#include <pcl/console/print.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace pcl_wgicp
+{
+namespace train
+{
+
+namespace
+{
+
+using Registration = WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
+
+Eigen::Matrix4d
+yawMatrix(double angle)
+{
+  Eigen::Matrix4d R = Eigen::Matrix4d::Identity();
+  R(0, 0) = std::cos(angle);
+  R(0, 1) = -std::sin(angle);
+  R(1, 0) = std::sin(angle);
+  R(1, 1) = std::cos(angle);
+  return R;
+}
+
+/** The scan rotated about z, with dropout and range noise. */
+Cloud::Ptr
+augmentCloud(const Cloud& cloud, const Eigen::Matrix4d& yaw, double dropout, double noise,
+             std::mt19937& rng)
+{
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Cloud::Ptr out(new Cloud);
+  out->reserve(cloud.size());
+  const Eigen::Matrix3d R = yaw.topLeftCorner<3, 3>();
+  for (const auto& p : cloud) {
+    // Draw both numbers for every point so the stream does not depend on outcomes.
+    const double u = uniform(rng);
+    const double n = normal(rng);
+    if (u < dropout)
+      continue;
+    Eigen::Vector3d q(p.x, p.y, p.z);
+    const double range = q.norm();
+    if (range > 1e-6)
+      q *= 1.0 + noise * n / range;
+    q = R * q;
+    out->push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                                 static_cast<float>(q.z())));
+  }
+  out->width = static_cast<std::uint32_t>(out->size());
+  out->height = 1;
+  out->is_dense = true;
+  return out;
+}
+
+int
+resolveThreads(int threads)
+{
+  return threads > 0 ? threads : std::max(1, omp_get_max_threads());
+}
+
+} // namespace
+
+void
+poseError(const Eigen::Matrix4d& T, const Eigen::Matrix4d& T_gt, double& translation,
+          double& rotation_deg)
+{
+  const Eigen::Matrix4d E = T_gt.inverse() * T;
+  translation = E.topRightCorner<3, 1>().norm();
+  rotation_deg = core::rotationAngle(E.topLeftCorner<3, 3>()) * 180.0 / M_PI;
+}
+
+std::vector<float>
+deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& features)
+{
+  Eigen::VectorXf w;
+  network.forward(features, w);
+  const core::SigmoidRejection r = core::sigmoidRejection(w.cast<double>());
+  std::vector<float> out(static_cast<std::size_t>(w.size()));
+  for (Eigen::Index i = 0; i < w.size(); ++i)
+    out[static_cast<std::size_t>(i)] = static_cast<float>(r.weights(i));
+  return out;
+}
+
+struct Trainer::Impl {
+  std::vector<std::shared_ptr<const Sequence>> training;
+  std::vector<std::shared_ptr<const Sequence>> validation;
+  Registration registration;
+  core::WeightNetwork<float> source_net;
+  core::WeightNetwork<float> target_net;
+  CloudFeatures source_features;
+  CloudFeatures target_features;
+  // The registration's own defaults, for validation runs.
+  int default_max_iterations = registration.getMaximumIterations();
+  double default_transformation_epsilon = registration.getTransformationEpsilon();
+  double default_rotation_epsilon = registration.getRotationEpsilon();
+};
+
+Trainer::Trainer(const TrainerOptions& options) : impl_(new Impl), options_(options)
+{
+  if (options_.batch_size < 1 || options_.epochs < 0 || options_.k_neighbours < 3
+      || options_.soft_correspondences < 1 || !(options_.learning_rate > 0.0)
+      || !(options_.dropout >= 0.0 && options_.dropout < 1.0) || options_.frame_steps.empty())
+    throw std::invalid_argument("TrainerOptions: batch_size >= 1, epochs >= 0, k_neighbours >= 3, "
+                                "soft_correspondences >= 1, learning_rate > 0, dropout in [0, 1) "
+                                "and at least one frame step are required");
+  for (const int s : options_.frame_steps)
+    if (s < 1)
+      throw std::invalid_argument("TrainerOptions: frame steps must be >= 1");
+  if (options_.rejection_ratios.empty())
+    throw std::invalid_argument("TrainerOptions: at least one rejection ratio (0 = soft only)");
+  for (const double r : options_.rejection_ratios)
+    if (!(r >= 0.0 && r < 1.0))
+      throw std::invalid_argument("TrainerOptions: rejection ratios must be in [0, 1)");
+}
+
+Trainer::~Trainer() = default;
+
+void
+Trainer::addTrainingSequence(std::shared_ptr<const Sequence> sequence)
+{
+  impl_->training.push_back(std::move(sequence));
+}
+
+void
+Trainer::addValidationSequence(std::shared_ptr<const Sequence> sequence)
+{
+  impl_->validation.push_back(std::move(sequence));
+}
+
+namespace
+{
+
+std::vector<PairIndex>
+allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
+         const std::vector<int>& steps)
+{
+  std::vector<PairIndex> pairs;
+  for (std::size_t s = 0; s < sequences.size(); ++s)
+    for (const int step : steps)
+      for (std::size_t t = 0; t + static_cast<std::size_t>(step) < sequences[s]->clouds.size();
+           ++t)
+        pairs.push_back({ s, t, t + static_cast<std::size_t>(step) });
+  return pairs;
+}
+
+/** Constant-velocity guess for (target t, source t + s): the motion of (t - s, t). */
+Eigen::Matrix4d
+constantVelocityGuess(const Sequence& sequence, const PairIndex& pair)
+{
+  const std::size_t step = pair.source - pair.target;
+  if (pair.target < step)
+    return Eigen::Matrix4d::Identity();
+  return relativePose(sequence, pair.target - step, pair.target);
+}
+
+} // namespace
+
+std::size_t
+Trainer::numTrainingPairs() const
+{
+  return allPairs(impl_->training, options_.frame_steps).size();
+}
+
+void
+Trainer::inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const
+{
+  const int dim = core::kNumGeometricFeatures;
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(dim);
+  Eigen::VectorXd sum_sq = Eigen::VectorXd::Zero(dim);
+  double count = 0.0;
+  CloudFeatures features;
+  std::string error;
+  for (const auto& sequence : impl_->training)
+    for (const auto& cloud : sequence->clouds) {
+      if (!computeCloudFeatures(*cloud, options_.k_neighbours, 1e-3,
+                                resolveThreads(options_.threads), features, error))
+        continue;
+      const Eigen::MatrixXd f = features.features.cast<double>();
+      sum += f.rowwise().sum();
+      sum_sq += f.array().square().matrix().rowwise().sum();
+      count += static_cast<double>(f.cols());
+    }
+  if (count < 2.0)
+    throw std::runtime_error("Trainer::inputStatistics: no training cloud with enough points");
+  const Eigen::VectorXd m = sum / count;
+  const Eigen::VectorXd var = (sum_sq / count - m.cwiseProduct(m)).cwiseMax(0.0);
+  mean = m.cast<float>();
+  stddev = var.cwiseSqrt().cwiseMax(1e-6).cast<float>();
+}
+
+PairResult
+Trainer::runPair(const core::WeightNetwork<float>* network,
+                 const Cloud& target,
+                 const Cloud& source,
+                 const Eigen::Matrix4d& T_gt,
+                 const Eigen::Matrix4d& guess,
+                 Eigen::VectorXf* gradient,
+                 double rejection_ratio)
+{
+  PairResult result;
+  Impl& m = *impl_;
+  const int threads = resolveThreads(options_.threads);
+  std::string error;
+  if (!computeCloudFeatures(target, options_.k_neighbours, 1e-3, threads, m.target_features,
+                            error)
+      || !computeCloudFeatures(source, options_.k_neighbours, 1e-3, threads, m.source_features,
+                               error))
+    return result;
+
+  core::SigmoidRejection target_rejection, source_rejection;
+  std::vector<float> target_weights(target.size(), 1.0f), source_weights(source.size(), 1.0f);
+  if (network) {
+    for (core::WeightNetwork<float>* net : { &m.source_net, &m.target_net }) {
+      if (net->getArchitecture() != network->getArchitecture())
+        *net = core::WeightNetwork<float>(network->getArchitecture());
+      net->setParameters(network->getParameters());
+      net->setInputStandardization(network->getInputMean(), network->getInputStd());
+      net->setNumberOfThreads(threads);
+    }
+    Eigen::VectorXf w;
+    m.target_net.forward(m.target_features.features, w);
+    target_rejection = core::sigmoidRejection(w.cast<double>());
+    m.source_net.forward(m.source_features.features, w);
+    source_rejection = core::sigmoidRejection(w.cast<double>());
+    for (std::size_t i = 0; i < target.size(); ++i)
+      target_weights[i] = static_cast<float>(target_rejection.weights(static_cast<Eigen::Index>(i)));
+    for (std::size_t i = 0; i < source.size(); ++i)
+      source_weights[i] = static_cast<float>(source_rejection.weights(static_cast<Eigen::Index>(i)));
+  }
+
+  Registration& reg = m.registration;
+  reg.setNumberOfThreads(static_cast<unsigned int>(threads));
+  reg.setInputTarget(target.makeShared());
+  reg.setInputSource(source.makeShared());
+  reg.setTargetCovariances(m.target_features.covariances);
+  reg.setSourceCovariances(m.source_features.covariances);
+  reg.setTargetWeights(std::move(target_weights));
+  reg.setSourceWeights(std::move(source_weights));
+  reg.setCorrespondenceRandomness(options_.k_neighbours);
+  reg.setSoftCorrespondences(options_.soft_correspondences);
+  reg.setSoftCorrespondenceScale(options_.soft_scale);
+  reg.setMaxCorrespondenceDistance(options_.max_correspondence_distance);
+  reg.setRejectionRatio(network ? rejection_ratio : 0.0);
+  if (gradient) { // the implicit gradient needs a tight optimum
+    reg.setMaximumIterations(options_.max_iterations);
+    reg.setTransformationEpsilon(options_.epsilon);
+    reg.setRotationEpsilon(options_.epsilon);
+  } else { // as deployed: the registration's defaults
+    reg.setMaximumIterations(m.default_max_iterations);
+    reg.setTransformationEpsilon(m.default_transformation_epsilon);
+    reg.setRotationEpsilon(m.default_rotation_epsilon);
+  }
+  Cloud aligned;
+  reg.align(aligned, guess);
+  result.converged = reg.hasConverged();
+  if (!result.converged)
+    return result;
+  const Eigen::Matrix4d T = reg.getFinalTransformation();
+  const core::PoseLoss loss = core::frobeniusPoseLoss(T, T_gt);
+  result.loss = loss.value;
+  poseError(T, T_gt, result.translation_error, result.rotation_error);
+  if (!gradient || !network || result.loss > options_.max_loss)
+    return result;
+
+  const Registration::WeightGradients g = reg.backpropagate(loss.gradient);
+  if (!g.valid || !g.source.allFinite() || !g.target.allFinite())
+    return result;
+  Eigen::VectorXf dparams;
+  const Eigen::VectorXf d_target
+      = core::sigmoidRejectionBackward(target_rejection, g.target).cast<float>();
+  m.target_net.backward(d_target, dparams);
+  *gradient += dparams;
+  const Eigen::VectorXf d_source
+      = core::sigmoidRejectionBackward(source_rejection, g.source).cast<float>();
+  m.source_net.backward(d_source, dparams);
+  *gradient += dparams;
+  result.has_gradient = gradient->allFinite();
+  return result;
+}
+
+ValidationResult
+Trainer::validate(const core::WeightNetwork<float>* network)
+{
+  ValidationResult out;
+  double loss = 0.0, t_err = 0.0, r_err = 0.0;
+  const std::vector<double> ratios
+      = network ? options_.rejection_ratios : std::vector<double>{ 0.0 };
+  for (std::size_t s = 0; s < impl_->validation.size(); ++s) {
+    const Sequence& sequence = *impl_->validation[s];
+    for (std::size_t t = 0; t + 1 < sequence.clouds.size(); ++t) {
+      const PairIndex pair{ s, t, t + 1 };
+      const Eigen::Matrix4d T_gt = relativePose(sequence, t, t + 1);
+      for (const double ratio : ratios) {
+        const PairResult r = runPair(network, *sequence.clouds[t], *sequence.clouds[t + 1], T_gt,
+                                     constantVelocityGuess(sequence, pair), nullptr, ratio);
+        ++out.pairs;
+        if (!r.converged || r.loss > options_.max_loss) {
+          ++out.failed;
+          loss += options_.max_loss;
+          continue;
+        }
+        loss += r.loss;
+        t_err += r.translation_error;
+        r_err += r.rotation_error;
+      }
+    }
+  }
+  if (out.pairs > 0)
+    out.loss = loss / out.pairs;
+  const int ok = out.pairs - out.failed;
+  if (ok > 0) {
+    out.translation_error = t_err / ok;
+    out.rotation_error = r_err / ok;
+  }
+  return out;
+}
+
+std::vector<EpochRecord>
+Trainer::train(core::WeightNetwork<float>& network,
+               const std::function<void(const EpochRecord&)>& on_epoch,
+               const std::function<void(int, int, double)>& on_pair)
+{
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  const auto elapsed = [&start] {
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  };
+  const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); // refusals are counted instead
+
+  std::mt19937 rng(options_.seed);
+  std::vector<PairIndex> pairs = allPairs(impl_->training, options_.frame_steps);
+  if (pairs.empty()) {
+    pcl::console::setVerbosityLevel(level);
+    throw std::runtime_error("Trainer::train: no training pairs (sequences too short?)");
+  }
+  core::AdamOptions adam_options;
+  adam_options.learning_rate = options_.learning_rate;
+  core::AdamOptimizer<float> adam(network.getParameters().size(), adam_options);
+
+  std::vector<EpochRecord> history;
+  EpochRecord initial;
+  initial.validation = validate(&network);
+  initial.best = true;
+  initial.seconds = elapsed();
+  history.push_back(initial);
+  if (on_epoch)
+    on_epoch(initial);
+  double best = impl_->validation.empty() ? std::numeric_limits<double>::infinity()
+                                          : initial.validation.loss;
+  Eigen::VectorXf best_parameters = network.getParameters();
+  int since_best = 0;
+
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const int per_epoch = options_.pairs_per_epoch > 0 ? options_.pairs_per_epoch
+                                                     : static_cast<int>(pairs.size());
+  std::size_t cursor = pairs.size(); // reshuffle at the first draw
+  for (int epoch = 1; epoch <= options_.epochs; ++epoch) {
+    EpochRecord record;
+    record.epoch = epoch;
+    Eigen::VectorXf batch = Eigen::VectorXf::Zero(network.getParameters().size());
+    int in_batch = 0;
+    double loss_sum = 0.0;
+    const auto step = [&] {
+      if (in_batch == 0)
+        return;
+      batch /= static_cast<float>(in_batch);
+      const float norm = batch.norm();
+      if (options_.gradient_clip > 0.0 && norm > options_.gradient_clip)
+        batch *= static_cast<float>(options_.gradient_clip) / norm;
+      adam.step(network.parameters(), batch);
+      batch.setZero();
+      in_batch = 0;
+    };
+    for (int k = 0; k < per_epoch; ++k) {
+      if (cursor >= pairs.size()) {
+        std::shuffle(pairs.begin(), pairs.end(), rng);
+        cursor = 0;
+      }
+      const PairIndex pair = pairs[cursor++];
+      const Sequence& sequence = *impl_->training[pair.sequence];
+      Eigen::Matrix4d T_gt = relativePose(sequence, pair.target, pair.source);
+      Eigen::Matrix4d guess = uniform(rng) < options_.identity_guess_probability
+                                  ? Eigen::Matrix4d::Identity()
+                                  : constantVelocityGuess(sequence, pair);
+      Cloud::ConstPtr target = sequence.clouds[pair.target];
+      Cloud::ConstPtr source = sequence.clouds[pair.source];
+      if (options_.augment) {
+        const double yaw = (2.0 * uniform(rng) - 1.0) * options_.yaw_range_deg * M_PI / 180.0;
+        const Eigen::Matrix4d R = yawMatrix(yaw);
+        target = augmentCloud(*target, R, options_.dropout, options_.range_noise, rng);
+        source = augmentCloud(*source, R, options_.dropout, options_.range_noise, rng);
+        T_gt = R * T_gt * R.transpose();
+        guess = R * guess * R.transpose();
+      }
+      const double ratio = options_.rejection_ratios[std::uniform_int_distribution<std::size_t>(
+          0, options_.rejection_ratios.size() - 1)(rng)];
+      Eigen::VectorXf gradient = Eigen::VectorXf::Zero(batch.size());
+      const PairResult r = runPair(&network, *target, *source, T_gt, guess, &gradient, ratio);
+      if (!r.converged)
+        ++record.skipped_not_converged;
+      else if (r.loss > options_.max_loss)
+        ++record.skipped_failed;
+      else if (!r.has_gradient)
+        ++record.skipped_no_gradient;
+      else {
+        batch += gradient;
+        ++in_batch;
+        ++record.train_pairs;
+        loss_sum += r.loss;
+        if (in_batch == options_.batch_size)
+          step();
+      }
+      if (on_pair)
+        on_pair(k + 1, per_epoch, record.train_pairs ? loss_sum / record.train_pairs : 0.0);
+      if (options_.max_minutes > 0.0 && elapsed() > 60.0 * options_.max_minutes)
+        break;
+    }
+    step();
+    record.train_loss = record.train_pairs ? loss_sum / record.train_pairs : 0.0;
+    record.validation = validate(&network);
+    record.seconds = elapsed();
+    if (impl_->validation.empty() || record.validation.loss < best) {
+      best = impl_->validation.empty() ? best : record.validation.loss;
+      best_parameters = network.getParameters();
+      record.best = true;
+      since_best = 0;
+    } else {
+      ++since_best;
+    }
+    history.push_back(record);
+    if (on_epoch)
+      on_epoch(record);
+    if (since_best >= options_.patience && !impl_->validation.empty())
+      break;
+    if (options_.max_minutes > 0.0 && elapsed() > 60.0 * options_.max_minutes)
+      break;
+  }
+  network.setParameters(best_parameters);
+  pcl::console::setVerbosityLevel(level);
+  return history;
+}
+
+} // namespace train
+} // namespace pcl_wgicp

@@ -1,0 +1,241 @@
+// train::Trainer and train/dataset.h: features equal the estimator's, a tiny seeded
+// training run lowers the loss and is reproducible, and the shipped default model
+// validates and runs.
+#include <pcl_wgicp/core/model_io.h>
+#include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/model_path.h>
+#include <pcl_wgicp/point_weight_estimation.h>
+#include <pcl_wgicp/train/dataset.h>
+#include <pcl_wgicp/train/trainer.h>
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+using namespace pcl_wgicp;
+
+namespace
+{
+
+/** A small simulated drive: coarse azimuth, coarse voxels, a handful of frames. */
+std::shared_ptr<const train::Sequence>
+tinyDrive(std::uint64_t seed, std::size_t frames)
+{
+  LidarSimulatorParameters p;
+  p.lidar.azimuth_step_deg = 1.0;
+  p.lidar.max_range = 60.0;
+  p.seed = seed;
+  return std::make_shared<train::Sequence>(train::simulateSequence(
+      LidarSimulator::builtinPath(frames), p, 0.6, "tiny " + std::to_string(seed)));
+}
+
+train::TrainerOptions
+tinyOptions()
+{
+  train::TrainerOptions o;
+  o.seed = 3;
+  o.epochs = 4;
+  o.pairs_per_epoch = 0;
+  o.batch_size = 2;
+  o.learning_rate = 3e-3;
+  o.frame_steps = { 1 };
+  o.augment = false;
+  o.identity_guess_probability = 0.0;
+  o.patience = 10;
+  o.threads = 2;
+  return o;
+}
+
+core::WeightNetwork<float>
+initialNetwork(train::Trainer& trainer)
+{
+  core::WeightNetwork<float> net;
+  net.initialize(5);
+  Eigen::VectorXf mean, stddev;
+  trainer.inputStatistics(mean, stddev);
+  net.setInputStandardization(mean, stddev);
+  return net;
+}
+
+/** Mean pose loss of the sequence's consecutive pairs from the ground-truth guess
+ * perturbed by a fixed offset. */
+double
+meanLoss(train::Trainer& trainer, const core::WeightNetwork<float>* net, const train::Sequence& seq)
+{
+  double sum = 0.0;
+  int n = 0;
+  for (std::size_t t = 0; t + 1 < seq.clouds.size(); ++t) {
+    const Eigen::Matrix4d gt = train::relativePose(seq, t, t + 1);
+    Eigen::Matrix4d guess = gt;
+    guess(0, 3) += 0.3;
+    const train::PairResult r = trainer.runPair(net, *seq.clouds[t], *seq.clouds[t + 1], gt, guess, nullptr);
+    EXPECT_TRUE(r.converged) << t;
+    sum += r.loss;
+    ++n;
+  }
+  return sum / n;
+}
+
+} // namespace
+
+TEST(TrainerData, FeaturesAreTheEstimatorsBitForBit)
+{
+  const auto seq = tinyDrive(9, 1);
+  const train::Cloud::Ptr& cloud = seq->clouds[0];
+  ASSERT_GT(cloud->size(), 500u);
+  train::CloudFeatures f;
+  std::string error;
+  ASSERT_TRUE(train::computeCloudFeatures(*cloud, 20, 1e-3, 2, f, error)) << error;
+
+  core::WeightNetwork<float> net;
+  net.initialize(1);
+  PointWeightEstimation<pcl::PointXYZ> est;
+  est.setModel(core::makeModel(net, core::pointFeatureNames(false)));
+  est.setInputCloud(cloud);
+  est.setNumberOfThreads(1);
+  pcl::PointCloud<PointWeight> w;
+  est.compute(w);
+  ASSERT_EQ(est.getFeatures().cols(), f.features.cols());
+  EXPECT_TRUE(est.getFeatures() == f.features);
+  ASSERT_EQ(est.getCovariances()->size(), f.covariances->size());
+  for (std::size_t i = 0; i < cloud->size(); ++i)
+    ASSERT_TRUE((*est.getCovariances())[i] == (*f.covariances)[i]) << i;
+
+  // deployedWeights is what the estimator outputs.
+  const std::vector<float> deployed = train::deployedWeights(net, f.features);
+  for (std::size_t i = 0; i < cloud->size(); ++i)
+    ASSERT_EQ(deployed[i], w[i].weight) << i;
+
+  // Too few points: a clear refusal.
+  train::Cloud small;
+  small.push_back(pcl::PointXYZ(0, 0, 0));
+  EXPECT_FALSE(train::computeCloudFeatures(small, 20, 1e-3, 1, f, error));
+  EXPECT_NE(error.find("fewer than k"), std::string::npos) << error;
+}
+
+TEST(TrainerData, RelativePoseAndPoseError)
+{
+  train::Sequence seq;
+  Eigen::Matrix4d a = Eigen::Matrix4d::Identity(), b = Eigen::Matrix4d::Identity();
+  b(0, 3) = 2.0;
+  seq.poses = { a, b };
+  const Eigen::Matrix4d rel = train::relativePose(seq, 0, 1);
+  EXPECT_DOUBLE_EQ(rel(0, 3), 2.0);
+  double t = 0.0, r = 0.0;
+  Eigen::Matrix4d est = rel;
+  est(1, 3) += 0.03;
+  train::poseError(est, rel, t, r);
+  EXPECT_NEAR(t, 0.03, 1e-12);
+  EXPECT_NEAR(r, 0.0, 1e-9);
+}
+
+TEST(Trainer, RejectsBadOptions)
+{
+  train::TrainerOptions o;
+  o.batch_size = 0;
+  EXPECT_THROW(train::Trainer{ o }, std::invalid_argument);
+  o = train::TrainerOptions();
+  o.frame_steps = { 0 };
+  EXPECT_THROW(train::Trainer{ o }, std::invalid_argument);
+  train::Trainer empty{ train::TrainerOptions() };
+  core::WeightNetwork<float> net;
+  EXPECT_THROW(empty.train(net), std::runtime_error);
+}
+
+// The check: a seeded run on tiny simulated data lowers the training loss
+// measurably within a few epochs, and the model it produces loads and runs.
+TEST(Trainer, TinySeededRunLowersTheLossAndIsReproducible)
+{
+  const auto seq = tinyDrive(17, 8);
+  train::Trainer trainer(tinyOptions());
+  trainer.addTrainingSequence(seq);
+  trainer.addValidationSequence(seq); // keep the best epoch on these very pairs
+  ASSERT_EQ(trainer.numTrainingPairs(), 7u);
+  core::WeightNetwork<float> net = initialNetwork(trainer);
+  const double before = meanLoss(trainer, &net, *seq);
+  const auto history = trainer.train(net);
+  ASSERT_GE(history.size(), 2u);
+  EXPECT_EQ(history[0].epoch, 0);
+  int used = 0;
+  for (std::size_t e = 1; e < history.size(); ++e)
+    used += history[e].train_pairs;
+  EXPECT_GT(used, 14) << "most pairs should give a gradient";
+  const double after = meanLoss(trainer, &net, *seq);
+  std::printf("tiny run: mean pair loss %.5f before, %.5f after %zu epochs\n", before, after,
+              history.size() - 1);
+  EXPECT_LT(after, 0.9 * before) << "before " << before << " after " << after;
+  double best_val = history[0].validation.loss;
+  for (const auto& r : history)
+    best_val = std::min(best_val, r.validation.loss);
+  EXPECT_LT(best_val, history[0].validation.loss);
+
+  // Same seed, other thread count: the same parameters.
+  train::TrainerOptions o = tinyOptions();
+  o.threads = 1;
+  train::Trainer again(o);
+  again.addTrainingSequence(seq);
+  again.addValidationSequence(seq);
+  core::WeightNetwork<float> net2 = initialNetwork(again);
+  again.train(net2);
+  EXPECT_TRUE(net2.getParameters() == net.getParameters());
+
+  // The model round-trips through a file and drives the estimator.
+  const std::string path = (std::filesystem::temp_directory_path()
+                            / ("pcl_wgicp_tiny_" + std::to_string(::getpid()) + ".wgnn"))
+                               .string();
+  core::saveModel(core::makeModel(net, core::pointFeatureNames(false), "tiny"), path);
+  PointWeightEstimation<pcl::PointXYZ> est;
+  est.setModel(path);
+  std::remove(path.c_str());
+  est.setInputCloud(seq->clouds[0]);
+  pcl::PointCloud<PointWeight> w;
+  est.compute(w);
+  ASSERT_EQ(w.size(), seq->clouds[0]->size());
+  float lo = 1.0f, hi = 0.0f;
+  for (const auto& p : w) {
+    ASSERT_TRUE(p.weight >= 0.0f && p.weight <= 1.0f);
+    lo = std::min(lo, p.weight);
+    hi = std::max(hi, p.weight);
+  }
+  EXPECT_GT(hi - lo, 0.3f);
+}
+
+// The shipped default model: found without a name, validates on load, matches the
+// estimator's geometric features and gives varied weights on a real-looking scan.
+TEST(DefaultModel, LoadsValidatesAndRuns)
+{
+  std::string path;
+  ASSERT_NO_THROW(path = resolveModelPath());
+  core::Model model;
+  ASSERT_NO_THROW(model = core::loadModel(path));
+  EXPECT_NO_THROW(core::validateModel(model, path));
+  EXPECT_EQ(model.feature_names, core::pointFeatureNames(false));
+  EXPECT_EQ(model.architecture, core::NetworkArchitecture());
+  EXPECT_NE(model.description.find("wgicp_train"), std::string::npos);
+
+  const auto seq = tinyDrive(23, 1);
+  PointWeightEstimation<pcl::PointXYZ> est; // no setModel: the default model
+  est.setInputCloud(seq->clouds[0]);
+  pcl::PointCloud<PointWeight> w;
+  est.compute(w);
+  ASSERT_EQ(w.size(), seq->clouds[0]->size());
+  EXPECT_EQ(est.getModel().parameters, model.parameters);
+  double mean = 0.0;
+  float lo = 1.0f, hi = 0.0f;
+  for (const auto& p : w) {
+    ASSERT_TRUE(p.weight >= 0.0f && p.weight <= 1.0f);
+    mean += p.weight;
+    lo = std::min(lo, p.weight);
+    hi = std::max(hi, p.weight);
+  }
+  mean /= static_cast<double>(w.size());
+  EXPECT_GT(hi - lo, 0.5f) << "a trained model separates points";
+  EXPECT_GT(mean, 0.2);
+  EXPECT_LT(mean, 0.8);
+}
