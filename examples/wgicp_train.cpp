@@ -47,15 +47,18 @@ printHelp(const char* program)
       "  -sim_frames <n>       frames per simulated drive (default: the splits', 40 and 30)\n"
       "  -azimuth_step <deg>   simulated lidar resolution (default 0.17)\n"
       "  -voxel <m>            voxel size (default 0.5)\n"
-      "  -epochs <n>           at most this many epochs (default 12)\n"
-      "  -pairs <n>            pairs per epoch (default 300; 0 = all)\n"
+      "  -epochs <n>           at most this many epochs (default 60)\n"
+      "  -pairs <n>            pairs per epoch (default 400; 0 = all)\n"
       "  -batch <n>            pairs per Adam step (default 4)\n"
-      "  -lr <a>               Adam learning rate (default 1e-3)\n"
-      "  -patience <n>         early stopping patience in epochs (default 3)\n"
-      "  -minutes <m>          wall-time budget (default 55)\n"
+      "  -lr <a>               Adam learning rate (default 3e-3)\n"
+      "  -patience <n>         early stopping patience in epochs (default 6)\n"
+      "  -decay <n>            halve the learning rate after n epochs without progress (default 2)\n"
+      "  -minutes <m>          wall-time budget (default 45)\n"
       "  -kd <k>               soft correspondences (default 3)\n"
       "  -ratios <r1,r2,..>    hard rejection ratios drawn per pair, on top of the soft\n"
-      "                        rejection (default 0,0.25,0.5; validation averages them)\n"
+      "                        rejection (default 0: the soft rejection only; validation\n"
+      "                        averages them)\n"
+      "  -real_repeat <n>      draw the real training pairs n times as often (default 2)\n"
       "  -tau <m>              soft-correspondence scale (default 0.5)\n"
       "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
       "  -seed <s>             pair order and augmentation seed (default 1)\n"
@@ -95,17 +98,20 @@ main(int argc, char** argv)
       data = env;
     if (data.empty())
       data = "../shared/data";
+    int real_repeat = 2;
     int sim_train = 4, sim_frames = 0, init_seed = 1, threads = 0, seed = 1;
-    double voxel = 0.5, minutes = 55.0;
+    double voxel = 0.5, minutes = 45.0;
     pcl_wgicp::LidarSimulatorParameters sim;
     pcl_wgicp::train::TrainerOptions options;
-    options.epochs = 12;
-    options.pairs_per_epoch = 300;
-    options.patience = 3;
+    options.epochs = 60;
+    options.pairs_per_epoch = 400;
+    options.learning_rate = 3e-3;
+    options.patience = 6;
     pcl::console::parse_argument(argc, argv, "-out", out);
     pcl::console::parse_argument(argc, argv, "-log", log);
     pcl::console::parse_argument(argc, argv, "-data", data);
     pcl::console::parse_argument(argc, argv, "-sim_train", sim_train);
+    pcl::console::parse_argument(argc, argv, "-real_repeat", real_repeat);
     pcl::console::parse_argument(argc, argv, "-sim_frames", sim_frames);
     pcl::console::parse_argument(argc, argv, "-azimuth_step", sim.lidar.azimuth_step_deg);
     pcl::console::parse_argument(argc, argv, "-voxel", voxel);
@@ -114,9 +120,10 @@ main(int argc, char** argv)
     pcl::console::parse_argument(argc, argv, "-batch", options.batch_size);
     pcl::console::parse_argument(argc, argv, "-lr", options.learning_rate);
     pcl::console::parse_argument(argc, argv, "-patience", options.patience);
+    pcl::console::parse_argument(argc, argv, "-decay", options.decay_patience);
     pcl::console::parse_argument(argc, argv, "-minutes", minutes);
     pcl::console::parse_argument(argc, argv, "-kd", options.soft_correspondences);
-    options.rejection_ratios = { 0.0, 0.25, 0.5 };
+    options.rejection_ratios = { 0.0 };
     std::vector<double> ratios;
     if (pcl::console::parse_x_arguments(argc, argv, "-ratios", ratios) > 0)
       options.rejection_ratios = ratios;
@@ -131,6 +138,8 @@ main(int argc, char** argv)
       failWith("-out <model.wgnn> is required (-h for help)");
     if (log.empty())
       log = out + ".csv";
+    if (real_repeat < 1 || real_repeat > 10)
+      failWith("-real_repeat must be between 1 and 10");
     if (sim_train < 0 || sim_train > 4)
       failWith("-sim_train must be between 0 and 4");
     if (sim_frames < 0 || sim_frames == 1)
@@ -138,8 +147,8 @@ main(int argc, char** argv)
     if (!(voxel >= 0.05 && voxel <= 5.0))
       failWith("-voxel must be between 0.05 and 5 m");
     if (options.epochs < 0 || options.pairs_per_epoch < 0 || options.batch_size < 1
-        || options.patience < 1)
-      failWith("-epochs and -pairs must not be negative, -batch and -patience at least 1");
+        || options.patience < 1 || options.decay_patience < 0)
+      failWith("-epochs, -pairs and -decay must not be negative, -batch and -patience at least 1");
     if (!(options.learning_rate > 0.0 && options.learning_rate < 1.0))
       failWith("-lr must be in (0, 1)");
     if (options.soft_correspondences < 1 || options.soft_correspondences > 10)
@@ -193,9 +202,10 @@ main(int argc, char** argv)
       std::printf("  train %s (%zu frames, %zu points in the first), validation %s\n",
                   train_seq->name.c_str(), train_seq->clouds.size(), train_seq->clouds[0]->size(),
                   val_seq->name.c_str());
-      provenance << "real kitti_raw_0005_even train " << train_seq->name << " val "
-                 << val_seq->name << "; ";
-      trainer.addTrainingSequence(train_seq);
+      provenance << "real kitti_raw_0005_even train " << train_seq->name << " (x" << real_repeat
+                 << ") val " << val_seq->name << "; ";
+      for (int r = 0; r < real_repeat; ++r) // oversampled: one real drive against four simulated
+        trainer.addTrainingSequence(train_seq);
       trainer.addValidationSequence(val_seq);
     }
     const std::string data_for_sim = have_data ? data : std::string();
@@ -234,7 +244,7 @@ main(int argc, char** argv)
     // --- training ---
     std::ofstream csv(log);
     csv << "epoch,train_loss,train_pairs,skipped_not_converged,skipped_no_gradient,skipped_failed,"
-           "val_loss,val_rpe_t_cm,val_rpe_r_deg,val_pairs,val_failed,best,seconds\n";
+           "val_loss,val_rpe_t_cm,val_rpe_r_deg,val_pairs,val_failed,best,learning_rate,seconds\n";
     const auto on_epoch = [&](const pcl_wgicp::train::EpochRecord& r) {
       std::fprintf(stderr, "\r%80s\r", "");
       std::printf("epoch %2d  train loss %.5f (%d pairs; skipped %d not converged, %d no gradient, "
@@ -245,11 +255,11 @@ main(int argc, char** argv)
                   r.validation.failed, r.validation.pairs, r.best ? "  *best*" : "", r.seconds);
       std::fflush(stdout);
       char line[512];
-      std::snprintf(line, sizeof line, "%d,%.7f,%d,%d,%d,%d,%.7f,%.5f,%.6f,%d,%d,%d,%.1f\n", r.epoch,
+      std::snprintf(line, sizeof line, "%d,%.7f,%d,%d,%d,%d,%.7f,%.5f,%.6f,%d,%d,%d,%.3g,%.1f\n", r.epoch,
                     r.train_loss, r.train_pairs, r.skipped_not_converged, r.skipped_no_gradient,
                     r.skipped_failed, r.validation.loss, 100.0 * r.validation.translation_error,
                     r.validation.rotation_error, r.validation.pairs, r.validation.failed,
-                    r.best ? 1 : 0, r.seconds);
+                    r.best ? 1 : 0, r.learning_rate, r.seconds);
       csv << line << std::flush;
     };
     const auto on_pair = [&](int done, int total, double loss) {

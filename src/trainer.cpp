@@ -358,6 +358,7 @@ Trainer::train(core::WeightNetwork<float>& network,
   EpochRecord initial;
   initial.validation = validate(&network);
   initial.best = true;
+  initial.learning_rate = options_.learning_rate;
   initial.seconds = elapsed();
   history.push_back(initial);
   if (on_epoch)
@@ -443,7 +444,13 @@ Trainer::train(core::WeightNetwork<float>& network,
       since_best = 0;
     } else {
       ++since_best;
+      if (options_.decay_patience > 0 && since_best % options_.decay_patience == 0) {
+        core::AdamOptions halved = adam.getOptions();
+        halved.learning_rate *= 0.5;
+        adam.setOptions(halved);
+      }
     }
+    record.learning_rate = adam.getOptions().learning_rate;
     history.push_back(record);
     if (on_epoch)
       on_epoch(record);

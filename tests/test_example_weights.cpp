@@ -1,5 +1,7 @@
 // End-to-end runs of examples/wgicp_weights on a tiny generated cloud. The program is found next to
 // this test in the build tree (../examples/), or in $PCL_WGICP_EXAMPLES_DIR; tests skip when absent.
+#include "example_runner.h"
+
 #include <pcl_wgicp/point_types.h>
 
 #include <pcl/PCLPointCloud2.h>
@@ -28,78 +30,13 @@ namespace {
 
 const char* const kProgram = "wgicp_weights";
 
-fs::path
-examplesDir()
-{
-  if (const char* env = std::getenv("PCL_WGICP_EXAMPLES_DIR"))
-    return env;
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path() : self.parent_path().parent_path() / "examples";
-}
+using pcl_wgicp_test::isOneLine;
+using pcl_wgicp_test::ProgramRun;
+using pcl_wgicp_test::runExample;
 
-#define REQUIRE_PROGRAM()                                                                      \
-  do {                                                                                         \
-    if (!fs::exists(examplesDir() / kProgram))                                                 \
-      GTEST_SKIP() << "example program not built: " << (examplesDir() / kProgram)              \
-                   << " (build the examples or set PCL_WGICP_EXAMPLES_DIR)";                   \
-  } while (0)
-
-struct ProgramRun {
-  int status = -1;
-  std::string output; // stdout and stderr together
+struct TempDir : pcl_wgicp_test::TempDir {
+  TempDir() : pcl_wgicp_test::TempDir("pcl_wgicp_weights_") {}
 };
-
-ProgramRun
-runProgram(const std::vector<std::string>& args)
-{
-  std::string command = "'" + (examplesDir() / kProgram).string() + "'";
-  for (const std::string& a : args)
-    command += " '" + a + "'";
-  command += " 2>&1";
-  ProgramRun run;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe)
-    return run;
-  std::array<char, 4096> buffer;
-  std::size_t n = 0;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    run.output.append(buffer.data(), n);
-  const int status = ::pclose(pipe);
-  run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return run;
-}
-
-class TempDir {
-public:
-  TempDir()
-  {
-    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("pcl_wgicp_weights_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string
-  operator/(const std::string& name) const
-  {
-    return (path_ / name).string();
-  }
-
-private:
-  fs::path path_;
-};
-
-/** Whether the output is exactly one line (an optional trailing newline allowed). */
-bool
-isOneLine(const std::string& output)
-{
-  std::string s = output;
-  while (!s.empty() && s.back() == '\n')
-    s.pop_back();
-  return !s.empty() && s.find('\n') == std::string::npos;
-}
 
 /** A 20 x 20 grid on z = 0 (spacing 0.1 m; planar) and a vertical pole of 30 points (linear). */
 constexpr std::size_t kGridPoints = 400, kPolePoints = 30;
@@ -139,8 +76,8 @@ readBE(const std::vector<unsigned char>& b, std::size_t at)
 
 TEST (ExampleWeights, HelpAndOptionErrors)
 {
-  REQUIRE_PROGRAM();
-  const ProgramRun help = runProgram({"-h"});
+  PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
+  const ProgramRun help = runExample(kProgram, {"-h"});
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.output.find("Usage:"), std::string::npos);
   EXPECT_NE(help.output.find("-geometric"), std::string::npos);
@@ -150,22 +87,22 @@ TEST (ExampleWeights, HelpAndOptionErrors)
   for (const std::vector<std::string>& args :
        {std::vector<std::string>{dir / "scene.pcd"},
         std::vector<std::string>{dir / "scene.pcd", "-geometric", "-model", dir / "m.wgnn"}}) {
-    const ProgramRun run = runProgram(args);
+    const ProgramRun run = runExample(kProgram, args);
     EXPECT_EQ(run.status, 1) << run.output;
     EXPECT_TRUE(isOneLine(run.output)) << run.output;
     EXPECT_NE(run.output.find("exactly one of -model"), std::string::npos) << run.output;
   }
-  const ProgramRun bad_k = runProgram({dir / "scene.pcd", "-geometric", "-k", "2"});
+  const ProgramRun bad_k = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "2"});
   EXPECT_EQ(bad_k.status, 1);
   EXPECT_TRUE(isOneLine(bad_k.output)) << bad_k.output;
 }
 
 TEST (ExampleWeights, GeometricWritesPcdAndPng)
 {
-  REQUIRE_PROGRAM();
+  PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
   TempDir dir;
   writeScene(dir / "scene.pcd");
-  const ProgramRun run = runProgram({dir / "scene.pcd", "-geometric", "-k", "9", "-threads", "2", "-out",
+  const ProgramRun run = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-threads", "2", "-out",
                                      dir / "w.pcd", "-png", dir / "w.png"});
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("median"), std::string::npos) << run.output;
@@ -214,10 +151,10 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
 
 TEST (ExampleWeights, MissingModelIsOneLineError)
 {
-  REQUIRE_PROGRAM();
+  PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
   TempDir dir;
   writeScene(dir / "scene.pcd");
-  const ProgramRun run = runProgram({dir / "scene.pcd", "-model", dir / "no_such_model.wgnn", "-out", dir / "w.pcd",
+  const ProgramRun run = runExample(kProgram, {dir / "scene.pcd", "-model", dir / "no_such_model.wgnn", "-out", dir / "w.pcd",
                                      "-png", dir / "w.png"});
   EXPECT_NE(run.status, 0);
   EXPECT_TRUE(isOneLine(run.output)) << run.output;
@@ -227,7 +164,7 @@ TEST (ExampleWeights, MissingModelIsOneLineError)
   EXPECT_FALSE(fs::exists(dir / "w.png"));
 
   std::ofstream(dir / "garbage.wgnn") << "not a weight network\n";
-  const ProgramRun bad = runProgram({dir / "scene.pcd", "-model", dir / "garbage.wgnn", "-out", dir / "w.pcd"});
+  const ProgramRun bad = runExample(kProgram, {dir / "scene.pcd", "-model", dir / "garbage.wgnn", "-out", dir / "w.pcd"});
   EXPECT_NE(bad.status, 0);
   EXPECT_TRUE(isOneLine(bad.output)) << bad.output;
   EXPECT_NE(bad.output.find("garbage.wgnn"), std::string::npos) << bad.output;
@@ -236,13 +173,13 @@ TEST (ExampleWeights, MissingModelIsOneLineError)
 
 TEST (ExampleWeights, CorruptInputIsOneLineError)
 {
-  REQUIRE_PROGRAM();
+  PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
   TempDir dir;
   std::ofstream(dir / "corrupt.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\ngarbage\n";
   std::ofstream(dir / "short.bin", std::ios::binary) << "0123456789"; // not a multiple of 16 bytes
   std::ofstream(dir / "cloud.xyz") << "1 2 3\n";
   for (const std::string name : {"corrupt.pcd", "short.bin", "cloud.xyz", "missing.pcd"}) {
-    const ProgramRun run = runProgram({dir / name, "-geometric", "-out", dir / "w.pcd", "-png", dir / "w.png"});
+    const ProgramRun run = runExample(kProgram, {dir / name, "-geometric", "-out", dir / "w.pcd", "-png", dir / "w.png"});
     EXPECT_NE(run.status, 0) << name;
     EXPECT_TRUE(isOneLine(run.output)) << name << ": " << run.output;
     EXPECT_NE(run.output.find(name), std::string::npos) << run.output;

@@ -1,5 +1,6 @@
 // End-to-end runs of the example programs on tiny generated data. The programs are found next to
 // this test in the build tree (../examples/), or in $PCL_WGICP_EXAMPLES_DIR; tests skip when absent.
+#include "example_runner.h"
 #include "test_data.h"
 
 #include <pcl_wgicp/io/sequence.h>
@@ -21,107 +22,29 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path
-examplesDir()
-{
-  if (const char* env = std::getenv("PCL_WGICP_EXAMPLES_DIR"))
-    return env;
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path() : self.parent_path().parent_path() / "examples";
-}
-
-#define REQUIRE_PROGRAM(name)                                                                  \
-  do {                                                                                         \
-    if (!fs::exists(examplesDir() / name))                                                     \
-      GTEST_SKIP() << "example program not built: " << (examplesDir() / name)                  \
-                   << " (build the examples or set PCL_WGICP_EXAMPLES_DIR)";                   \
-  } while (0)
-
-struct ProgramRun {
-  int status = -1;
-  std::string output; // stdout and stderr together
-};
-
-/** ProgramRun an example program with arguments (shell-quoted), capturing its output. */
-ProgramRun
-runProgram(const std::string& name, const std::vector<std::string>& args)
-{
-  std::string command = "'" + (examplesDir() / name).string() + "'";
-  for (const std::string& a : args)
-    command += " '" + a + "'";
-  command += " 2>&1";
-  ProgramRun run;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe)
-    return run;
-  std::array<char, 4096> buffer;
-  std::size_t n = 0;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-    run.output.append(buffer.data(), n);
-  const int status = ::pclose(pipe);
-  run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return run;
-}
-
-class TempDir {
-public:
-  TempDir()
-  {
-    const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("pcl_wgicp_ex_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string
-  operator/(const std::string& name) const
-  {
-    return (path_ / name).string();
-  }
-
-private:
-  fs::path path_;
-};
-
-std::vector<std::string>
-readLines(const std::string& path)
-{
-  std::ifstream in(path);
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);)
-    lines.push_back(line);
-  return lines;
-}
-
-/** The last line of the output: errors must be one readable line. */
-std::string
-lastLine(const std::string& output)
-{
-  std::string s = output;
-  while (!s.empty() && s.back() == '\n')
-    s.pop_back();
-  return s.substr(s.find_last_of('\n') == std::string::npos ? 0 : s.find_last_of('\n') + 1);
-}
+using pcl_wgicp_test::lastLine;
+using pcl_wgicp_test::readLines;
+using pcl_wgicp_test::ProgramRun;
+using pcl_wgicp_test::runExample;
+using pcl_wgicp_test::TempDir;
 
 } // namespace
 
 TEST (Examples, SimulateHelpAndBadInput)
 {
-  REQUIRE_PROGRAM("wgicp_simulate");
-  const ProgramRun help = runProgram("wgicp_simulate", {"-h"});
+  PCL_WGICP_REQUIRE_EXAMPLE("wgicp_simulate");
+  const ProgramRun help = runExample("wgicp_simulate", {"-h"});
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.output.find("Usage:"), std::string::npos);
-  const ProgramRun no_out = runProgram("wgicp_simulate", {"-frames", "3"});
+  const ProgramRun no_out = runExample("wgicp_simulate", {"-frames", "3"});
   EXPECT_EQ(no_out.status, 1);
   EXPECT_EQ(lastLine(no_out.output), "wgicp_simulate: -out <folder> is required (see -h)");
   TempDir dir;
-  const ProgramRun zero = runProgram("wgicp_simulate", {"-out", dir / "x", "-frames", "0"});
+  const ProgramRun zero = runExample("wgicp_simulate", {"-out", dir / "x", "-frames", "0"});
   EXPECT_EQ(zero.status, 1);
   EXPECT_NE(zero.output.find("-frames must be at least 1"), std::string::npos);
   std::ofstream(dir / "bad_poses.txt") << "1 0 0 0 0 1 0 0 0 0 1\n";
-  const ProgramRun bad = runProgram("wgicp_simulate", {"-out", dir / "x", "-trajectory", dir / "bad_poses.txt"});
+  const ProgramRun bad = runExample("wgicp_simulate", {"-out", dir / "x", "-trajectory", dir / "bad_poses.txt"});
   EXPECT_EQ(bad.status, 1);
   EXPECT_NE(lastLine(bad.output).find("bad_poses.txt: line 1: expected 12 numbers, found 11"),
             std::string::npos) << bad.output;
@@ -129,17 +52,17 @@ TEST (Examples, SimulateHelpAndBadInput)
 
 TEST (Examples, SimulateThenOdometry)
 {
-  REQUIRE_PROGRAM("wgicp_simulate");
-  REQUIRE_PROGRAM("wgicp_odometry");
+  PCL_WGICP_REQUIRE_EXAMPLE("wgicp_simulate");
+  PCL_WGICP_REQUIRE_EXAMPLE("wgicp_odometry");
   TempDir dir;
-  const ProgramRun sim = runProgram("wgicp_simulate", {"-out", dir / "seq", "-frames", "5", "-azimuth_step",
+  const ProgramRun sim = runExample("wgicp_simulate", {"-out", dir / "seq", "-frames", "5", "-azimuth_step",
                                                 "0.4", "-seed", "4", "-static"});
   ASSERT_EQ(sim.status, 0) << sim.output;
   EXPECT_EQ(readLines(dir / "seq/poses.txt").size(), 5u);
   EXPECT_TRUE(fs::exists(dir / "seq/velodyne/000004.bin"));
   EXPECT_EQ(fs::file_size(dir / "seq/labels/000004.label") * 16, fs::file_size(dir / "seq/velodyne/000004.bin"));
 
-  const ProgramRun odo = runProgram("wgicp_odometry", {dir / "seq", "-voxel", "0.5", "-threads", "2",
+  const ProgramRun odo = runExample("wgicp_odometry", {dir / "seq", "-voxel", "0.5", "-threads", "2",
                                                 "-out", dir / "run"});
   ASSERT_EQ(odo.status, 0) << odo.output;
   EXPECT_NE(odo.output.find("reference poses: " + (dir / "seq") + "/poses.txt"), std::string::npos);
@@ -159,28 +82,28 @@ TEST (Examples, SimulateThenOdometry)
 
 TEST (Examples, OdometryBadInput)
 {
-  REQUIRE_PROGRAM("wgicp_odometry");
+  PCL_WGICP_REQUIRE_EXAMPLE("wgicp_odometry");
   TempDir dir;
-  const ProgramRun missing = runProgram("wgicp_odometry", {dir / "nothing"});
+  const ProgramRun missing = runExample("wgicp_odometry", {dir / "nothing"});
   EXPECT_EQ(missing.status, 1);
   EXPECT_NE(lastLine(missing.output).find("is not a folder"), std::string::npos) << missing.output;
   fs::create_directories(dir / "seq");
   std::ofstream(dir / "seq/000000.bin", std::ios::binary) << "0123456789"; // 10 bytes
   std::ofstream(dir / "seq/000001.bin", std::ios::binary) << "0123456789";
-  const ProgramRun corrupt = runProgram("wgicp_odometry", {dir / "seq"});
+  const ProgramRun corrupt = runExample("wgicp_odometry", {dir / "seq"});
   EXPECT_EQ(corrupt.status, 1);
   EXPECT_NE(lastLine(corrupt.output).find("not a multiple of 16"), std::string::npos) << corrupt.output;
-  const ProgramRun rejection = runProgram("wgicp_odometry", {dir / "seq", "-rejection", "0.3"});
+  const ProgramRun rejection = runExample("wgicp_odometry", {dir / "seq", "-rejection", "0.3"});
   EXPECT_EQ(rejection.status, 1);
   EXPECT_NE(rejection.output.find("-rejection needs -model"), std::string::npos);
 }
 
 TEST (Examples, AlignRealOutdoorPair)
 {
-  REQUIRE_PROGRAM("wgicp_align");
+  PCL_WGICP_REQUIRE_EXAMPLE("wgicp_align");
   PCL_WGICP_REQUIRE_DATA("outdoor_pair/source.ply");
   TempDir dir;
-  const ProgramRun run = runProgram("wgicp_align",
+  const ProgramRun run = runExample("wgicp_align",
                              {pcl_wgicp_test::dataPath("outdoor_pair/source.ply"),
                               pcl_wgicp_test::dataPath("outdoor_pair/target.ply"), "-voxel", "0.05",
                               "-threads", "2", "-reference",

@@ -44,7 +44,10 @@ namespace pcl_wgicp
  * is_dense = false. Neighbourhoods come from the input cloud itself (as in the
  * registration); setSearchSurface, setSearchMethod and setRadiusSearch are not
  * used. The network sees all valid indexed points together: the global feature is
- * max-pooled over them.
+ * max-pooled over them. By default the network's outputs then go through the
+ * rejection transform they were trained with, w' = sigmoid((w - mean w) / std w)
+ * over the cloud (setWeightNormalization): below-average points get weights
+ * towards 0, above-average ones towards 1.
  *
  * \tparam PointInT input point type with x, y, z (intensity is used when the
  *         model asks for it)

@@ -51,6 +51,7 @@ struct TrainerOptions {
   double learning_rate = 1e-3;     ///< Adam step size
   double gradient_clip = 1.0;      ///< the batch gradient's norm is clipped to this (0 = off)
   int patience = 4;                ///< stop after this many epochs without a better validation
+  int decay_patience = 2;          ///< halve the learning rate after this many (0 = never)
   double max_minutes = 0.0;        ///< stop after this wall time (0 = no limit)
   std::vector<int> frame_steps{ 1, 2, 3 }; ///< pairs (t, t + s)
   // --- registration (training and validation) ---
@@ -104,6 +105,7 @@ struct EpochRecord {
   int skipped_failed = 0;          ///< converged with a loss above max_loss
   ValidationResult validation;
   bool best = false;               ///< the best validation so far (parameters kept)
+  double learning_rate = 0.0;      ///< Adam's step size after this epoch
   double seconds = 0.0;            ///< wall time since the start of training
 };
 
