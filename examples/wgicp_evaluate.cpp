@@ -352,8 +352,9 @@ main(int argc, char** argv)
     }
 
     std::vector<Method> methods;
-    methods.push_back({ "plain", 0.0, 0, 1 });
-    methods.push_back({ "plain", 0.0, 0, kd });
+    methods.push_back({ "plain", 0.0, 0, 1 }); // the registration's default, as pcl::GICP
+    if (kd != 1)
+      methods.push_back({ "plain", 0.0, 0, kd });
     for (double r : { 0.0, 0.25, 0.5, 0.75 })
       methods.push_back({ "learned", r, 0, kd });
     for (double r : { 0.25, 0.5, 0.75 })
@@ -473,6 +474,9 @@ main(int argc, char** argv)
               b.mean += v / static_cast<double>(p.second.size());
             curves[d][kind.first][p.first] = b;
           }
+      // With nothing rejected, random, planarity and learned_rank are plain GICP.
+      for (const char* kind : { "random", "planarity", "learned_rank" })
+        curves[d][kind][0.0] = Band{ plain_t[d], plain_t[d], plain_t[d] };
       // Targets.
       const double plain = plain_t[d];
       const double plain_ms = time_by_kind["plain"][0.0][0];

@@ -49,16 +49,16 @@ printHelp(const char* program)
       "  -voxel <m>            voxel size (default 0.5)\n"
       "  -epochs <n>           at most this many epochs (default 60)\n"
       "  -pairs <n>            pairs per epoch (default 400; 0 = all)\n"
-      "  -batch <n>            pairs per Adam step (default 4)\n"
+      "  -batch <n>            pairs per Adam step (default 8)\n"
       "  -lr <a>               Adam learning rate (default 3e-3)\n"
-      "  -patience <n>         early stopping patience in epochs (default 6)\n"
-      "  -decay <n>            halve the learning rate after n epochs without progress (default 2)\n"
+      "  -patience <n>         early stopping patience in epochs (default 8)\n"
+      "  -decay <n>            halve the learning rate after n epochs without progress (default 3)\n"
       "  -minutes <m>          wall-time budget (default 45)\n"
       "  -kd <k>               soft correspondences (default 3)\n"
       "  -ratios <r1,r2,..>    hard rejection ratios drawn per pair, on top of the soft\n"
       "                        rejection (default 0: the soft rejection only; validation\n"
       "                        averages them)\n"
-      "  -real_repeat <n>      draw the real training pairs n times as often (default 2)\n"
+      "  -real_repeat <n>      draw the real training pairs n times as often (default 1)\n"
       "  -tau <m>              soft-correspondence scale (default 0.5)\n"
       "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
       "  -seed <s>             pair order and augmentation seed (default 1)\n"
@@ -98,7 +98,7 @@ main(int argc, char** argv)
       data = env;
     if (data.empty())
       data = "../shared/data";
-    int real_repeat = 2;
+    int real_repeat = 1;
     int sim_train = 4, sim_frames = 0, init_seed = 1, threads = 0, seed = 1;
     double voxel = 0.5, minutes = 45.0;
     pcl_wgicp::LidarSimulatorParameters sim;
@@ -106,7 +106,9 @@ main(int argc, char** argv)
     options.epochs = 60;
     options.pairs_per_epoch = 400;
     options.learning_rate = 3e-3;
-    options.patience = 6;
+    options.patience = 8;
+    options.decay_patience = 3;
+    options.batch_size = 8;
     pcl::console::parse_argument(argc, argv, "-out", out);
     pcl::console::parse_argument(argc, argv, "-log", log);
     pcl::console::parse_argument(argc, argv, "-data", data);
@@ -189,6 +191,7 @@ main(int argc, char** argv)
                   data.c_str());
     pcl_wgicp::train::Trainer trainer(options);
     std::ostringstream provenance;
+    std::vector<std::string> validation_names;
     const std::string real = data + "/kitti_raw_0005_even";
     if (have_data && use_real) {
       std::printf("loading real scans %s ...\n", real.c_str());
@@ -207,6 +210,7 @@ main(int argc, char** argv)
       for (int r = 0; r < real_repeat; ++r) // oversampled: one real drive against four simulated
         trainer.addTrainingSequence(train_seq);
       trainer.addValidationSequence(val_seq);
+      validation_names.push_back(val_seq->name);
     }
     const std::string data_for_sim = have_data ? data : std::string();
     for (int i = 0; i < sim_train; ++i) {
@@ -228,6 +232,7 @@ main(int argc, char** argv)
       std::printf("  simulated validation %s\n", seq->name.c_str());
       provenance << "val " << seq->name << "; ";
       trainer.addValidationSequence(seq);
+      validation_names.push_back(seq->name);
     }
     if (trainer.numTrainingPairs() == 0)
       failWith("no training pairs (use the real scans or -sim_train >= 1)");
@@ -253,6 +258,9 @@ main(int argc, char** argv)
                   r.skipped_no_gradient, r.skipped_failed, r.validation.loss,
                   100.0 * r.validation.translation_error, r.validation.rotation_error,
                   r.validation.failed, r.validation.pairs, r.best ? "  *best*" : "", r.seconds);
+      for (std::size_t k = 0; k < r.validation.sequence_translation_error.size(); ++k)
+        std::printf("    %s: %.3f cm\n", validation_names[k].c_str(),
+                    100.0 * r.validation.sequence_translation_error[k]);
       std::fflush(stdout);
       char line[512];
       std::snprintf(line, sizeof line, "%d,%.7f,%d,%d,%d,%d,%.7f,%.5f,%.6f,%d,%d,%d,%.3g,%.1f\n", r.epoch,
@@ -272,6 +280,9 @@ main(int argc, char** argv)
                 "(%d/%d failed)\n",
                 plain.loss, 100.0 * plain.translation_error, plain.rotation_error, plain.failed,
                 plain.pairs);
+    for (std::size_t k = 0; k < plain.sequence_translation_error.size(); ++k)
+      std::printf("    %s: %.3f cm\n", validation_names[k].c_str(),
+                  100.0 * plain.sequence_translation_error[k]);
     const auto history = trainer.train(network, on_epoch, on_pair);
 
     // --- model ---

@@ -303,6 +303,8 @@ Trainer::validate(const core::WeightNetwork<float>* network)
       = network ? options_.rejection_ratios : std::vector<double>{ 0.0 };
   for (std::size_t s = 0; s < impl_->validation.size(); ++s) {
     const Sequence& sequence = *impl_->validation[s];
+    double sequence_error = 0.0;
+    int sequence_ok = 0;
     for (std::size_t t = 0; t + 1 < sequence.clouds.size(); ++t) {
       const PairIndex pair{ s, t, t + 1 };
       const Eigen::Matrix4d T_gt = relativePose(sequence, t, t + 1);
@@ -318,8 +320,11 @@ Trainer::validate(const core::WeightNetwork<float>* network)
         loss += r.loss;
         t_err += r.translation_error;
         r_err += r.rotation_error;
+        sequence_error += r.translation_error;
+        ++sequence_ok;
       }
     }
+    out.sequence_translation_error.push_back(sequence_ok ? sequence_error / sequence_ok : 0.0);
   }
   if (out.pairs > 0)
     out.loss = loss / out.pairs;

@@ -647,7 +647,6 @@ WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>::getF
 {
   if (!input_ || input_->empty() || !target_ || target_->empty())
     return std::numeric_limits<double>::max();
-  std::string error;
   if (target_dirty_ || (!target_tree_ && tree_ == default_target_tree_)) {
     if (target_dirty_) {
       detail::toPoints(*target_, target_points_);

@@ -93,6 +93,8 @@ struct ValidationResult {
   double rotation_error = 0.0;     ///< mean, degrees
   int pairs = 0;                   ///< pairs evaluated
   int failed = 0;                  ///< not converged or above max_loss (counted at max_loss)
+  /** \brief Mean translation error of each validation sequence (metres, converged pairs). */
+  std::vector<double> sequence_translation_error;
 };
 
 /** \brief One epoch's log line. */
