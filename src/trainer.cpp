@@ -6,7 +6,6 @@
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/wgicp.h>
 
-#include <pcl/common/transforms.h>
 #include <pcl/console/print.h>
 
 #include <omp.h>
@@ -349,6 +348,12 @@ Trainer::train(core::WeightNetwork<float>& network,
   const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); // refusals are counted instead
 
+  if (network.getArchitecture().input_dim != core::kNumGeometricFeatures) {
+    pcl::console::setVerbosityLevel(level);
+    throw std::invalid_argument("Trainer::train: the network must take the "
+                                + std::to_string(core::kNumGeometricFeatures)
+                                + " geometric features (core/point_features.h) as input");
+  }
   std::mt19937 rng(options_.seed);
   std::vector<PairIndex> pairs = allPairs(impl_->training, options_.frame_steps);
   if (pairs.empty()) {

@@ -119,6 +119,43 @@ TEST(TrainerData, FeaturesAreTheEstimatorsBitForBit)
   EXPECT_NE(error.find("fewer than k"), std::string::npos) << error;
 }
 
+TEST(TrainerData, BadSequencesAreClearErrors)
+{
+  const auto dir = std::filesystem::temp_directory_path()
+                   / ("pcl_wgicp_trainer_seq_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  pcl::PointCloud<pcl::PointXYZI> scan;
+  for (int i = 0; i < 50; ++i) {
+    pcl::PointXYZI p;
+    p.x = 0.1f * i;
+    p.y = 1.0f;
+    p.z = 0.0f;
+    p.intensity = 0.5f;
+    scan.push_back(p);
+  }
+  saveKittiBin((dir / "000000.bin").string(), scan);
+  saveKittiBin((dir / "000001.bin").string(), scan);
+  PoseVector three(3, Eigen::Matrix4d::Identity());
+  saveKittiPoses((dir / "poses.txt").string(), three);
+  try {
+    train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 0, 2, 0.5);
+    ADD_FAILURE() << "a pose file of the wrong length must be refused";
+  } catch (const SequenceError& e) {
+    EXPECT_NE(std::string(e.what()).find("3 poses for 2 frames"), std::string::npos) << e.what();
+  }
+  saveKittiPoses((dir / "poses.txt").string(), PoseVector(2, Eigen::Matrix4d::Identity()));
+  EXPECT_THROW(train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 2, 5, 0.5),
+               SequenceError);
+  const train::Sequence ok
+      = train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 1, 99, 0.0);
+  EXPECT_EQ(ok.clouds.size(), 1u) << "the range is clamped to the sequence";
+  EXPECT_EQ(ok.clouds[0]->size(), 50u);
+  EXPECT_THROW(train::simulatorPath((dir / "poses.txt").string(), 0, 10), SequenceError);
+  EXPECT_THROW(train::simulatorPath((dir / "missing.txt").string(), 0, 1), SequenceError);
+  EXPECT_EQ(train::simulatorPath("", 3, 5).size(), 5u);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(TrainerData, RelativePoseAndPoseError)
 {
   train::Sequence seq;
@@ -146,6 +183,10 @@ TEST(Trainer, RejectsBadOptions)
   train::Trainer empty{ train::TrainerOptions() };
   core::WeightNetwork<float> net;
   EXPECT_THROW(empty.train(net), std::runtime_error);
+  core::NetworkArchitecture with_intensity;
+  with_intensity.input_dim = 11;
+  core::WeightNetwork<float> wide(with_intensity);
+  EXPECT_THROW(empty.train(wide), std::invalid_argument);
 }
 
 // The check: a seeded run on tiny simulated data lowers the training loss

@@ -172,7 +172,10 @@ public:
   validate(const core::WeightNetwork<float>* network);
 
   /** \brief Train network in place; on return it holds the parameters of the best
-   * validation epoch (the last epoch's when there is no validation data).
+   * validation epoch (the last epoch's when there is no validation data). The network
+   * takes the core::kNumGeometricFeatures geometric features (no intensity); set its
+   * input standardisation first (inputStatistics). \throws std::invalid_argument for
+   * another input size, std::runtime_error when there are no training pairs
    * \param[in] on_epoch called after each epoch (logging), may be empty
    * \param[in] on_pair called after each pair with (done, of, running mean loss), may be empty
    * \return one record per epoch; record 0 is the untrained network's validation */
