@@ -77,8 +77,9 @@ failWith(const std::string& message)
   std::exit(1);
 }
 
+/** The data folder is recognised by its README (../shared/data/README.md). */
 bool
-isDirectory(const std::string& path)
+isDataFolder(const std::string& path)
 {
   return !path.empty() && std::ifstream(path + "/README.md").good();
 }
@@ -185,7 +186,7 @@ main(int argc, char** argv)
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
     const pcl_wgicp::train::DataSplits splits;
-    const bool have_data = isDirectory(data);
+    const bool have_data = isDataFolder(data);
     if (!have_data)
       std::printf("no data folder at %s: simulated drives on the built-in path only\n",
                   data.c_str());
