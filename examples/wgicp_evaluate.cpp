@@ -290,11 +290,8 @@ main(int argc, char** argv)
     return 0;
   }
   try {
-    std::string out, model_name, data;
-    if (const char* env = std::getenv("PCL_WGICP_DATA_DIR"))
-      data = env;
-    if (data.empty())
-      data = "../shared/data";
+    std::string out, model_name;
+    std::string data = pcl_wgicp::train::defaultDataDirectory();
     double voxel = 0.5, tau = 0.5, max_corr = 1.5;
     int kd = 3, seeds = 3, threads = 0, sim_frames = 40;
     pcl::console::parse_argument(argc, argv, "-out", out);
@@ -330,7 +327,7 @@ main(int argc, char** argv)
 
     // --- held-out data ---
     const pcl_wgicp::train::DataSplits splits;
-    const bool have_data = std::ifstream(data + "/README.md").good();
+    const bool have_data = pcl_wgicp::train::isDataDirectory(data);
     std::vector<std::pair<std::string, std::vector<pcl_wgicp::train::Sequence>>> datasets;
     if (have_data) {
       const std::string real = data + "/kitti_raw_0005_even";

@@ -77,13 +77,6 @@ failWith(const std::string& message)
   std::exit(1);
 }
 
-/** The data folder is recognised by its README (../shared/data/README.md). */
-bool
-isDataFolder(const std::string& path)
-{
-  return !path.empty() && std::ifstream(path + "/README.md").good();
-}
-
 } // namespace
 
 int
@@ -94,11 +87,8 @@ main(int argc, char** argv)
     return 0;
   }
   try {
-    std::string out, log, data;
-    if (const char* env = std::getenv("PCL_WGICP_DATA_DIR"))
-      data = env;
-    if (data.empty())
-      data = "../shared/data";
+    std::string out, log;
+    std::string data = pcl_wgicp::train::defaultDataDirectory();
     int real_repeat = 1;
     int sim_train = 4, sim_frames = 0, init_seed = 1, threads = 0, seed = 1;
     double voxel = 0.5, minutes = 45.0;
@@ -186,7 +176,7 @@ main(int argc, char** argv)
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
     const pcl_wgicp::train::DataSplits splits;
-    const bool have_data = isDataFolder(data);
+    const bool have_data = pcl_wgicp::train::isDataDirectory(data);
     if (!have_data)
       std::printf("no data folder at %s: simulated drives on the built-in path only\n",
                   data.c_str());

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <string>
 
@@ -16,6 +17,19 @@ namespace pcl_wgicp
 {
 namespace train
 {
+
+std::string
+defaultDataDirectory()
+{
+  const char* env = std::getenv("PCL_WGICP_DATA_DIR");
+  return env && *env ? std::string(env) : std::string("../shared/data");
+}
+
+bool
+isDataDirectory(const std::string& path)
+{
+  return !path.empty() && std::ifstream(path + "/README.md").good();
+}
 
 Cloud::Ptr
 downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel)

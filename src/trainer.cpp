@@ -84,16 +84,31 @@ poseError(const Eigen::Matrix4d& T, const Eigen::Matrix4d& T_gt, double& transla
   rotation_deg = core::rotationAngle(E.topLeftCorner<3, 3>()) * 180.0 / M_PI;
 }
 
+namespace
+{
+
+/** The network on one cloud, through the rejection transform; also the transform's
+ * forward state (for its backward pass). */
 std::vector<float>
-deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& features)
+rejectionWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& features,
+                 core::SigmoidRejection& rejection)
 {
   Eigen::VectorXf w;
   network.forward(features, w);
-  const core::SigmoidRejection r = core::sigmoidRejection(w.cast<double>());
+  rejection = core::sigmoidRejection(w.cast<double>());
   std::vector<float> out(static_cast<std::size_t>(w.size()));
   for (Eigen::Index i = 0; i < w.size(); ++i)
-    out[static_cast<std::size_t>(i)] = static_cast<float>(r.weights(i));
+    out[static_cast<std::size_t>(i)] = static_cast<float>(rejection.weights(i));
   return out;
+}
+
+} // namespace
+
+std::vector<float>
+deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& features)
+{
+  core::SigmoidRejection rejection;
+  return rejectionWeights(network, features, rejection);
 }
 
 struct Trainer::Impl {
@@ -232,15 +247,8 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
       net->setInputStandardization(network->getInputMean(), network->getInputStd());
       net->setNumberOfThreads(threads);
     }
-    Eigen::VectorXf w;
-    m.target_net.forward(m.target_features.features, w);
-    target_rejection = core::sigmoidRejection(w.cast<double>());
-    m.source_net.forward(m.source_features.features, w);
-    source_rejection = core::sigmoidRejection(w.cast<double>());
-    for (std::size_t i = 0; i < target.size(); ++i)
-      target_weights[i] = static_cast<float>(target_rejection.weights(static_cast<Eigen::Index>(i)));
-    for (std::size_t i = 0; i < source.size(); ++i)
-      source_weights[i] = static_cast<float>(source_rejection.weights(static_cast<Eigen::Index>(i)));
+    target_weights = rejectionWeights(m.target_net, m.target_features.features, target_rejection);
+    source_weights = rejectionWeights(m.source_net, m.source_features.features, source_rejection);
   }
 
   Registration& reg = m.registration;

@@ -14,7 +14,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <string>
 
@@ -153,6 +155,29 @@ TEST(TrainerData, BadSequencesAreClearErrors)
   EXPECT_THROW(train::simulatorPath((dir / "poses.txt").string(), 0, 10), SequenceError);
   EXPECT_THROW(train::simulatorPath((dir / "missing.txt").string(), 0, 1), SequenceError);
   EXPECT_EQ(train::simulatorPath("", 3, 5).size(), 5u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainerData, DataDirectoryDefaultAndCheck)
+{
+  const char* before = std::getenv("PCL_WGICP_DATA_DIR");
+  const std::string saved = before ? before : "";
+  ::setenv("PCL_WGICP_DATA_DIR", "/some/where", 1);
+  EXPECT_EQ(train::defaultDataDirectory(), "/some/where");
+  ::setenv("PCL_WGICP_DATA_DIR", "", 1);
+  EXPECT_EQ(train::defaultDataDirectory(), "../shared/data");
+  if (before)
+    ::setenv("PCL_WGICP_DATA_DIR", saved.c_str(), 1);
+  else
+    ::unsetenv("PCL_WGICP_DATA_DIR");
+  EXPECT_FALSE(train::isDataDirectory(""));
+  EXPECT_FALSE(train::isDataDirectory("/no/such/folder"));
+  const auto dir = std::filesystem::temp_directory_path()
+                   / ("pcl_wgicp_trainer_data_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  EXPECT_FALSE(train::isDataDirectory(dir.string()));
+  std::ofstream(dir / "README.md") << "data\n";
+  EXPECT_TRUE(train::isDataDirectory(dir.string()));
   std::filesystem::remove_all(dir);
 }
 

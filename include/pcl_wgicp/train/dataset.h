@@ -45,6 +45,15 @@ struct Sequence {
   bool exact_poses = false;
 };
 
+/** \brief The data folder to use when none is given: $PCL_WGICP_DATA_DIR when set and
+ * not empty, else "../shared/data" (next to a checkout run from its root). */
+std::string
+defaultDataDirectory();
+
+/** \brief Whether path is the project's data folder (it holds the data's README.md). */
+bool
+isDataDirectory(const std::string& path);
+
 /** \brief Voxel-grid downsampling (centroid per voxel) that drops non-finite points.
  * \param[in] cloud the scan
  * \param[in] voxel leaf size in metres; 0 keeps every finite point
