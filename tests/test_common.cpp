@@ -1,4 +1,5 @@
 // The small shared helpers: thread count, angle conversion, voxel downsampling.
+#include <pcl_wgicp/common/console_level.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/angles.h>
@@ -51,4 +52,21 @@ TEST(Common, VoxelDownsampleWithoutLeafCopies)
   ASSERT_EQ(copy->size(), 1u);
   EXPECT_NE(copy.get(), cloud.get());
   EXPECT_FLOAT_EQ((*copy)[0].y, 2.0f);
+}
+
+TEST(Common, ConsoleLevelIsRestoredOnEveryExit)
+{
+  const auto before = pcl::console::getVerbosityLevel();
+  {
+    common::ScopedConsoleLevel quiet(pcl::console::L_ALWAYS);
+    EXPECT_EQ(pcl::console::getVerbosityLevel(), pcl::console::L_ALWAYS);
+  }
+  EXPECT_EQ(pcl::console::getVerbosityLevel(), before);
+  try {
+    common::ScopedConsoleLevel quiet(pcl::console::L_DEBUG);
+    throw 1;
+  }
+  catch (int) {
+  }
+  EXPECT_EQ(pcl::console::getVerbosityLevel(), before);
 }
