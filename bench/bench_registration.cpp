@@ -254,6 +254,32 @@ BM_WgicpRejection(benchmark::State& state)
   state.counters["active_source"] = static_cast<double>(reg.getActiveSourceIndices().size());
 }
 
+// An odometry loop over alternating frames: swapSourceAndTarget() makes the last
+// source the next target, so each frame builds only its own tree and covariances
+// (compare with BM_WgicpTotal, which prepares both clouds).
+void
+BM_WgicpSwapOdometry(benchmark::State& state)
+{
+  if (noData(state))
+    return;
+  const Pair& p = voxelPair(static_cast<int>(state.range(0)));
+  WGICP reg;
+  reg.setNumberOfThreads(static_cast<unsigned>(state.range(1)));
+  reg.setInputSource(p.source);
+  reg.setInputTarget(p.target);
+  Cloud out;
+  reg.align(out);
+  bool next_is_target = true;
+  for (auto _ : state) {
+    reg.swapSourceAndTarget();
+    reg.setInputSource(next_is_target ? p.target : p.source);
+    next_is_target = !next_is_target;
+    reg.align(out);
+    benchmark::DoNotOptimize(reg.getFinalTransformation());
+  }
+  setPoints(state, p);
+}
+
 } // namespace
 
 BENCHMARK(BM_PclGicpTotal)->ArgName("voxel_mm")->Arg(250)->Arg(500)->Unit(benchmark::kMillisecond);
@@ -272,4 +298,8 @@ BENCHMARK(BM_WgicpAlign)
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WgicpScaling)->ArgName("points")->Arg(5000)->Arg(10000)->Arg(20000)->Arg(40000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WgicpRejection)->ArgName("reject_pct")->Arg(0)->Arg(25)->Arg(50)->Arg(75)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WgicpSwapOdometry)
+    ->ArgNames({"voxel_mm", "threads"})
+    ->ArgsProduct({{250, 500}, {1, 2}})
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

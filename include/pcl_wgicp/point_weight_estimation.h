@@ -18,6 +18,7 @@
  * est.compute(weights);
  * reg.setInputSource(cloud);
  * reg.setSourceCovariances(est.getCovariances());
+ * reg.setSourceSearchTree(est.getSearchTree());  // the cloud's only kd-tree
  * reg.setSourceWeights(weights.makeShared());
  * \endcode
  */
@@ -66,6 +67,8 @@ public:
   using MatricesVector = core::Matrix3dVector;
   using MatricesVectorPtr = std::shared_ptr<MatricesVector>;
   using MatricesVectorConstPtr = std::shared_ptr<const MatricesVector>;
+  /** \brief The kd-tree type the registration accepts (setSourceSearchTree). */
+  using SearchTreeConstPtr = std::shared_ptr<const core::KdTree>;
 
   /** \brief k = 20 neighbours, covariance epsilon 1e-3 (the registration's
    * defaults), one thread, no model yet. */
@@ -147,6 +150,15 @@ public:
     return covariances_;
   }
 
+  /** \brief The kd-tree over the input cloud's finite points that the last
+   * compute() built (null before), to pass to the registration's
+   * setSourceSearchTree / setTargetSearchTree with getCovariances() so the cloud
+   * is not indexed twice. A new tree per compute(). */
+  SearchTreeConstPtr getSearchTree() const
+  {
+    return tree_;
+  }
+
   /** \brief The raw network inputs of the last compute(), one column per point of
    * getFeatureIndices() (features in the model's order, before standardisation). */
   const Eigen::MatrixXf& getFeatures() const
@@ -189,6 +201,7 @@ private:
   unsigned int threads_ = 1;
 
   MatricesVectorPtr covariances_;
+  SearchTreeConstPtr tree_;
   Eigen::MatrixXf features_;
   std::vector<int> feature_indices_;
   core::KdTree::Points points_;

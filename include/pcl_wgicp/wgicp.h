@@ -3,22 +3,27 @@
  * pcl::GeneralizedIterativeClosestPoint that accepts per-point weights, drops
  * the lowest-weighted points, optionally uses soft (differentiable)
  * correspondences, solves with Levenberg-Marquardt on SE(3) and can
- * differentiate its result with respect to the weights (DESIGN §3-4).
+ * differentiate its result with respect to the weights.
  *
- * Point types: the library is pre-compiled for pcl::PointXYZ, pcl::PointXYZI,
- * pcl::PointNormal, pcl_wgicp::PointXYZW and pcl_wgicp::PointXYZIW (Scalar
- * float and double). Any other point type with x, y, z works too: this header
- * carries the template definitions, so using the class with your own type
- * instantiates it in your translation unit, with no extra step and no link
- * error. (Register your type with POINT_CLOUD_REGISTER_POINT_STRUCT as for any
- * PCL algorithm; a float field named `weight` is picked up as the weight.)
+ * The class is a thin PCL adapter around core::WeightedGicp
+ * (core/weighted_gicp.h), which is compiled once in the library: the adapter
+ * turns clouds into the core's arrays, picks up a `weight` field and maps
+ * results and errors to PCL's conventions.
+ *
+ * Point types, the PCL way: the library is pre-compiled for pcl::PointXYZ,
+ * pcl::PointXYZI, pcl_wgicp::PointXYZW and pcl_wgicp::PointXYZIW (Scalar float
+ * and double; PCL_WGICP_INSTANTIATE_ALL below). For those, this header only
+ * declares the class (extern template) and no template body is compiled in
+ * your translation unit. For any other point type with x, y, z, also include
+ * <pcl_wgicp/impl/wgicp.hpp> (or define PCL_NO_PRECOMPILE before including
+ * PCL headers): the class is then instantiated in your translation unit.
+ * Register your type with POINT_CLOUD_REGISTER_POINT_STRUCT as for any PCL
+ * algorithm; a float field named `weight` is picked up as the weight.
  */
 #pragma once
 
-#include <pcl_wgicp/core/covariance.h>
-#include <pcl_wgicp/core/kdtree.h>
-#include <pcl_wgicp/core/lm_solver.h>
-#include <pcl_wgicp/core/wgicp_factor.h>
+#include <pcl_wgicp/core/implicit_gradient.h>
+#include <pcl_wgicp/core/weighted_gicp.h>
 #include <pcl_wgicp/lazy_kdtree.h>
 #include <pcl_wgicp/point_types.h>
 
@@ -97,6 +102,8 @@ public:
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
   using AngleAxis = typename Eigen::AngleAxis<Scalar>;
   using WeightCloud = pcl::PointCloud<PointWeight>;
+  /** \brief A kd-tree over one cloud that can be shared (PointWeightEstimation::getSearchTree). */
+  using SearchTreeConstPtr = std::shared_ptr<const core::KdTree>;
 
   /** \brief Empty constructor, with pcl::GeneralizedIterativeClosestPoint's
    * defaults: k = 20, epsilon 1e-3, rotation epsilon 2e-3, 200 iterations,
@@ -104,8 +111,8 @@ public:
    * iterations. */
   WeightedGeneralizedIterativeClosestPoint();
 
-  /** \brief Provide the source cloud. Resets the source covariances and
-   * weights (set them after the cloud). */
+  /** \brief Provide the source cloud. Resets the source covariances, weights
+   * and search tree (set them after the cloud). */
   void
   setInputSource(const PointCloudSourceConstPtr& cloud) override;
 
@@ -118,28 +125,28 @@ public:
   inline void
   setSourceCovariances(const MatricesVectorPtr& covariances)
   {
-    input_covariances_ = covariances;
+    core_.source().covariances = covariances;
   }
 
   /** \brief Provide precomputed target covariances, one per target point. */
   inline void
   setTargetCovariances(const MatricesVectorPtr& covariances)
   {
-    target_covariances_ = covariances;
+    core_.target().covariances = covariances;
   }
 
   /** \brief The source covariances in use (computed by align when not given). */
   inline MatricesVectorPtr
   getSourceCovariances() const
   {
-    return input_covariances_;
+    return core_.source().covariances;
   }
 
   /** \brief The target covariances in use (computed by align when not given). */
   inline MatricesVectorPtr
   getTargetCovariances() const
   {
-    return target_covariances_;
+    return core_.target().covariances;
   }
 
   /** \brief Per-point source weights in [0, 1], one per source point. */
@@ -158,13 +165,13 @@ public:
   inline void
   clearSourceWeights()
   {
-    source_weights_user_.reset();
+    core_.source().user_weights.reset();
   }
   /** \brief Forget explicit target weights. */
   inline void
   clearTargetWeights()
   {
-    target_weights_user_.reset();
+    core_.target().user_weights.reset();
   }
 
   /** \brief Fraction r in [0, 1) of the lowest-weighted points of each cloud
@@ -173,12 +180,12 @@ public:
   inline void
   setRejectionRatio(double ratio)
   {
-    rejection_ratio_ = ratio;
+    core_.settings().rejection_ratio = ratio;
   }
   inline double
   getRejectionRatio() const
   {
-    return rejection_ratio_;
+    return core_.settings().rejection_ratio;
   }
 
   /** \brief Number k_d of target neighbours per source point: 1 (default) is
@@ -186,24 +193,24 @@ public:
   inline void
   setSoftCorrespondences(int k_d)
   {
-    k_soft_ = k_d;
+    core_.settings().soft_correspondences = k_d;
   }
   inline int
   getSoftCorrespondences() const
   {
-    return k_soft_;
+    return core_.settings().soft_correspondences;
   }
 
   /** \brief Softmax temperature tau in metres for soft correspondences (default 1). */
   inline void
   setSoftCorrespondenceScale(double tau)
   {
-    tau_ = tau;
+    core_.settings().tau = tau;
   }
   inline double
   getSoftCorrespondenceScale() const
   {
-    return tau_;
+    return core_.settings().tau;
   }
 
   /** \brief OpenMP threads; 0 (default) uses all cores. Results are identical
@@ -211,12 +218,12 @@ public:
   inline void
   setNumberOfThreads(unsigned int nr_threads = 0)
   {
-    threads_ = nr_threads;
+    core_.settings().threads = nr_threads;
   }
   inline unsigned int
   getNumberOfThreads() const
   {
-    return threads_;
+    return core_.settings().threads;
   }
 
   /** \brief Estimate a rigid transformation for fixed correspondences
@@ -251,36 +258,36 @@ public:
   inline void
   setRotationEpsilon(double epsilon)
   {
-    rotation_epsilon_ = epsilon;
+    core_.settings().rotation_epsilon = epsilon;
   }
   inline double
   getRotationEpsilon() const
   {
-    return rotation_epsilon_;
+    return core_.settings().rotation_epsilon;
   }
 
   /** \brief Number of neighbours used for the covariances (default 20). */
   void
   setCorrespondenceRandomness(int k)
   {
-    k_correspondences_ = k;
+    core_.settings().covariance_neighbours = k;
   }
   int
   getCorrespondenceRandomness() const
   {
-    return k_correspondences_;
+    return core_.settings().covariance_neighbours;
   }
 
   /** \brief Damped trial steps per linearisation (default 20). */
   void
   setMaximumOptimizerIterations(int max)
   {
-    max_inner_iterations_ = max;
+    core_.settings().max_inner_iterations = max;
   }
   int
   getMaximumOptimizerIterations() const
   {
-    return max_inner_iterations_;
+    return core_.settings().max_inner_iterations;
   }
 
   /** \brief Translation gradient tolerance (default 1e-2). Kept for API
@@ -312,12 +319,12 @@ public:
   inline void
   setCovarianceEpsilon(double epsilon)
   {
-    gicp_epsilon_ = epsilon;
+    core_.settings().covariance_epsilon = epsilon;
   }
   inline double
   getCovarianceEpsilon() const
   {
-    return gicp_epsilon_;
+    return core_.settings().covariance_epsilon;
   }
 
   /** \brief 6x6 information matrix (Gauss-Newton Hessian) of the last
@@ -335,14 +342,14 @@ public:
   inline const std::vector<int>&
   getActiveSourceIndices() const
   {
-    return active_source_;
+    return core_.source().active;
   }
 
   /** \brief Target indices that took part in the last alignment. */
   inline const std::vector<int>&
   getActiveTargetIndices() const
   {
-    return active_target_;
+    return core_.target().active;
   }
 
   /** \brief Why the last alignment stopped. */
@@ -366,6 +373,51 @@ public:
     converged_ = false;
     solver_status_ = core::LmStatus::numerical_failure;
     Registration::align(output, guess);
+  }
+
+  /** \brief Make the current source the target and the target the source,
+   * keeping both clouds' kd-trees, covariances and weights (requires
+   * PointSource == PointTarget). For odometry: after align(scan_k ->
+   * scan_{k-1}), swapSourceAndTarget() then setInputSource(scan_{k+1}) makes
+   * scan_k the target without rebuilding its tree or covariances; the result
+   * equals a fresh registration. Explicit source indices (setIndices) stay as
+   * they are. Does nothing (PCL_ERROR) unless both clouds are set. */
+  void
+  swapSourceAndTarget();
+
+  /** \brief Use a kd-tree already built over the source cloud (e.g.
+   * PointWeightEstimation::getSearchTree, built from the same cloud), so the
+   * cloud gets no second tree. Set it after setInputSource; align checks its
+   * size against the cloud. */
+  inline void
+  setSourceSearchTree(const SearchTreeConstPtr& tree)
+  {
+    core_.source().tree = tree;
+  }
+  /** \brief Use a kd-tree already built over the target cloud (see setSourceSearchTree). */
+  inline void
+  setTargetSearchTree(const SearchTreeConstPtr& tree)
+  {
+    core_.target().tree = tree;
+  }
+  /** \brief The source kd-tree in use (null until align built or was given one). */
+  inline SearchTreeConstPtr
+  getSourceSearchTree() const
+  {
+    return core_.source().tree;
+  }
+  /** \brief The target kd-tree in use (null until align built or was given one). */
+  inline SearchTreeConstPtr
+  getTargetSearchTree() const
+  {
+    return core_.target().tree;
+  }
+
+  /** \brief The registration core (its cloud states and settings), read-only. */
+  inline const core::WeightedGicp&
+  getCore() const
+  {
+    return core_;
   }
 
   using Registration::getFitnessScore;
@@ -434,7 +486,7 @@ public:
   inline double
   getGradientStepNorm() const
   {
-    return gradient_step_norm_;
+    return core_.gradientStepNorm();
   }
 
   /** \brief Reciprocal condition number of the Jacobi-scaled fixed-point
@@ -442,18 +494,8 @@ public:
   inline double
   getGradientReciprocalCondition() const
   {
-    return gradient_reciprocal_condition_;
+    return core_.gradientReciprocalCondition();
   }
-
-protected:
-  /** \brief Re-linearise at T*, check validity and call use(gradient, T*) with a
-   * core::ImplicitPoseGradient; PCL_ERROR and false when not valid. */
-  template <typename UseGradient>
-  bool
-  withImplicitGradient(const char* caller, UseGradient&& use);
-
-  double gradient_step_norm_ = std::numeric_limits<double>::infinity();
-  double gradient_reciprocal_condition_ = 0.0;
 
 protected:
   /** \brief The registration itself (called by align). */
@@ -464,60 +506,24 @@ protected:
   void
   fail(PointCloudSource& output, const Matrix4& guess, const char* reason);
 
-  /** \brief Refresh the cached points, trees, covariances and weights. */
+  /** \brief Read new clouds into the core's states; copy PCL's settings to the core. */
+  void
+  syncCore();
+
+  /** \brief The user's pcl::search trees, when they replace the default ones. */
+  core::ExternalSearch
+  externalSearch() const;
+
+  /** \brief Whether the last align() left results the gradients can use. */
   bool
-  prepareSource(std::string& error);
-  bool
-  prepareTarget(std::string& error);
+  gradientInputValid(const char* caller);
 
-  /** \brief The neighbour search over the active target points. */
-  core::NeighbourSearch
-  makeTargetSearch() const;
+  double translation_gradient_tolerance_ = 1e-2;  ///< pcl::GICP API only
+  double rotation_gradient_tolerance_ = 1e-2;     ///< pcl::GICP API only
+  core::WeightedGicp core_;  ///< the registration, its settings and both cloud states
 
-  /** \brief Factor input over the cached arrays. */
-  core::FactorInput
-  factorInput() const;
-  core::FactorSettings
-  factorSettings() const;
-
-  int
-  effectiveThreads() const;
-
-  // pcl::GICP's parameters
-  int k_correspondences_ = 20;
-  double gicp_epsilon_ = 1e-3;
-  double rotation_epsilon_ = 2e-3;
-  int max_inner_iterations_ = 20;
-  double translation_gradient_tolerance_ = 1e-2;
-  double rotation_gradient_tolerance_ = 1e-2;
-  MatricesVectorPtr input_covariances_;
-  MatricesVectorPtr target_covariances_;
+  // Results of the last alignment
   std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> mahalanobis_;
-
-  // Weighting, correspondences, threads
-  std::shared_ptr<const std::vector<float>> source_weights_user_;
-  std::shared_ptr<const std::vector<float>> target_weights_user_;
-  double rejection_ratio_ = 0.0;
-  int k_soft_ = 1;
-  double tau_ = 1.0;
-  unsigned int threads_ = 0;
-
-  // Caches, valid while the clouds are unchanged
-  core::KdTree::Points source_points_;  ///< all source points (NaN for invalid)
-  core::KdTree::Points target_points_;
-  std::unique_ptr<core::KdTree> source_tree_;        ///< over all finite source points
-  std::unique_ptr<core::KdTree> target_tree_;        ///< over all finite target points
-  std::unique_ptr<core::KdTree> target_active_tree_; ///< over the active targets (rejection)
-  bool source_dirty_ = true;
-  bool target_dirty_ = true;
-  std::vector<int> target_active_key_;  ///< the active set target_active_tree_ was built for
-  std::vector<double> source_weights_;  ///< effective weights, cloud-indexed
-  std::vector<double> target_weights_;
-  std::vector<int> active_source_;
-  std::vector<int> active_target_;
-  std::vector<char> target_is_active_;
-
-  // Results
   Matrix6d final_hessian_ = Matrix6d::Zero();
   core::LmStatus solver_status_ = core::LmStatus::numerical_failure;
   Eigen::MatrixXd jacobian_source_weights_;
@@ -531,22 +537,21 @@ private:
 
 } // namespace pcl_wgicp
 
-#include <pcl_wgicp/impl/wgicp.hpp>
-#include <pcl_wgicp/impl/wgicp_gradients.hpp>
-
+// The pre-compiled types (src/wgicp_*.cpp, tested in tests/test_wgicp_point_types.cpp).
 #define PCL_WGICP_INSTANTIATE_ALL(MACRO)                                               \
   MACRO(pcl::PointXYZ, float)                                                          \
   MACRO(pcl::PointXYZ, double)                                                         \
   MACRO(pcl::PointXYZI, float)                                                         \
   MACRO(pcl::PointXYZI, double)                                                        \
-  MACRO(pcl::PointNormal, float)                                                       \
-  MACRO(pcl::PointNormal, double)                                                      \
   MACRO(pcl_wgicp::PointXYZW, float)                                                   \
   MACRO(pcl_wgicp::PointXYZW, double)                                                  \
   MACRO(pcl_wgicp::PointXYZIW, float)                                                  \
   MACRO(pcl_wgicp::PointXYZIW, double)
 
-#ifndef PCL_WGICP_COMPILING_INSTANTIATIONS
+#if defined(PCL_NO_PRECOMPILE) || defined(PCL_WGICP_COMPILING_INSTANTIATIONS)
+// Template bodies for any point type (and for the library's instantiation units).
+#include <pcl_wgicp/impl/wgicp.hpp>
+#else
 // The common types are compiled into the library; do not instantiate them again.
 #define PCL_WGICP_EXTERN_WGICP(T, S)                                                   \
   extern template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<T, T, S>;

@@ -1,6 +1,8 @@
 // Uses the installed library with a point type of its own (not pre-compiled in the library):
-// the class template is instantiated here, with no link error.
+// as for PCL's own classes, the template bodies are included too (impl/wgicp.hpp), and the
+// class template is instantiated here, with no link error.
 #include <pcl_wgicp/wgicp.h>
+#include <pcl_wgicp/impl/wgicp.hpp>
 
 #include <pcl/common/transforms.h>
 

@@ -172,22 +172,24 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
     else
       points_[i] = Eigen::Vector3f::Constant(nan);
   }
-  core::KdTree tree;
-  tree.build(points_);
+  auto tree = std::make_shared<core::KdTree>();
+  tree->build(points_);
   auto covariances = std::make_shared<MatricesVector>();
   if (!core::computeCovariances(
-          tree, points_, k_, epsilon_, threads, *covariances, &eigen_)) {
+          *tree, points_, k_, epsilon_, threads, *covariances, &eigen_)) {
     PCL_ERROR("[pcl_wgicp::%s::compute] the cloud has %zu finite points, fewer than "
               "k = %d.\n",
               this->getClassName().c_str(),
-              tree.size(),
+              tree->size(),
               k_);
     output.width = output.height = 0;
     output.clear();
     covariances_.reset();
+    tree_.reset();
     return;
   }
   covariances_ = covariances;
+  tree_ = tree;
 
   // Network inputs for the valid indexed points.
   const int dim = network_.getArchitecture().input_dim;
