@@ -2,9 +2,15 @@
 // against pcl::NormalEstimation with k = 20 on the same 10k-point lidar cloud.
 // Target: PointWeightEstimation <= 0.5x NormalEstimation.
 //
+// Model loading once per process: a fresh estimator per cloud that loads the shipped
+// model by name (setModel(path), served by core::loadModelCached) against one reused
+// estimator. Target: fresh <= 1.1x reused. BM_FreshEstimatorUncachedModel reads and
+// validates the file every time (core::loadModel), the cost the cache removes.
+//
 // The cloud is every 12th point of the real KITTI scan
 // $PCL_WGICP_DATA_DIR/kitti_bin_frames/000000.bin (10k points); without the data
 // a synthetic street of 10k points stands in (the output says which).
+#include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 
 #include <benchmark/benchmark.h>
@@ -118,6 +124,53 @@ BM_PclNormalEstimationK20(benchmark::State& state)
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
 }
 BENCHMARK(BM_PclNormalEstimationK20)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void
+BM_ReusedEstimator(benchmark::State& state)
+{
+  pcl_wgicp::PointWeightEstimation<pcl::PointXYZ> est;
+  est.setModel(std::string()); // the shipped default model
+  est.setInputCloud(cloud());
+  pcl::PointCloud<pcl_wgicp::PointWeight> out;
+  est.compute(out); // warm-up
+  for (auto _ : state) {
+    est.compute(out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
+}
+BENCHMARK(BM_ReusedEstimator)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void
+BM_FreshEstimatorPerCloud(benchmark::State& state)
+{
+  pcl::PointCloud<pcl_wgicp::PointWeight> out;
+  for (auto _ : state) {
+    pcl_wgicp::PointWeightEstimation<pcl::PointXYZ> est;
+    est.setModel(std::string()); // cached after the first load
+    est.setInputCloud(cloud());
+    est.compute(out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
+}
+BENCHMARK(BM_FreshEstimatorPerCloud)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void
+BM_FreshEstimatorUncachedModel(benchmark::State& state)
+{
+  const std::string path = pcl_wgicp::resolveModelPath();
+  pcl::PointCloud<pcl_wgicp::PointWeight> out;
+  for (auto _ : state) {
+    pcl_wgicp::PointWeightEstimation<pcl::PointXYZ> est;
+    est.setModel(pcl_wgicp::core::loadModel(path)); // the file read every time
+    est.setInputCloud(cloud());
+    est.compute(out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
+}
+BENCHMARK(BM_FreshEstimatorUncachedModel)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 } // namespace
 

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -254,20 +255,112 @@ TEST (Sequence, PcdCorruptAsciiNamesLine)
 TEST (Sequence, PcdCorruptHeaderIsAnError)
 {
   TempDir dir;
+  // PCL's readHeader accepts these two (and PCL's read() crashes on the first).
   writeText(dir.file("garbage.pcd"), "this is not a point cloud\n");
   expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("garbage.pcd")); },
-                      {dir.file("garbage.pcd"), "header line 1", "unknown header keyword"});
+                      {dir.file("garbage.pcd"), "no FIELDS or no DATA line"});
   writeText(dir.file("nodata.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n");
-  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("nodata.pcd")); }, {"no DATA line"});
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("nodata.pcd")); },
+                      {"no FIELDS or no DATA line"});
   writeText(dir.file("mismatch.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\n"
                                       "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
-  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("mismatch.pcd")); }, {"disagree"});
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("mismatch.pcd")); },
+                      {dir.file("mismatch.pcd"), "rejects the header"});
   writeText(dir.file("points.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
                                     "WIDTH 2\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
-  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("points.pcd")); }, {"POINTS = 1"});
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("points.pcd")); },
+                      {"rejects the header", "POINTS"});
   writeText(dir.file("noxyz.pcd"), "VERSION 0.7\nFIELDS a b\nSIZE 4 4\nTYPE F F\n"
                                    "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n");
   expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("noxyz.pcd")); }, {"no x, y and z"});
+}
+
+TEST (Sequence, PcdTruncatedHeaderIsAnError)
+{
+  TempDir dir;
+  // Cut inside the header, before WIDTH/HEIGHT/POINTS/DATA.
+  writeText(dir.file("cut.pcd"), "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n"
+                                 "TYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEI");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("cut.pcd")); },
+                      {dir.file("cut.pcd"), "header"});
+  // Cut right after a complete header line but before DATA.
+  writeText(dir.file("cut2.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                                  "WIDTH 1\nHEIGHT 1\nPOINTS 1\n");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("cut2.pcd")); },
+                      {dir.file("cut2.pcd"), "no FIELDS or no DATA line"});
+}
+
+TEST (Sequence, PcdWrongFieldCountIsAnError)
+{
+  TempDir dir;
+  // TYPE and COUNT with more entries than FIELDS.
+  writeText(dir.file("type.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F F\n"
+                                  "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("type.pcd")); },
+                      {dir.file("type.pcd"), "rejects the header"});
+  writeText(dir.file("count.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                                   "COUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n"
+                                   "1 2 3\n");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("count.pcd")); },
+                      {"rejects the header"});
+  // A TYPE/SIZE pair PCL's readHeader accepts but cannot decode (it reads garbage).
+  writeText(dir.file("size.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 3 4\nTYPE F F F\n"
+                                  "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("size.pcd")); },
+                      {dir.file("size.pcd"), "field 'y'", "invalid SIZE/TYPE"});
+  writeText(dir.file("kind.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F Q F\n"
+                                  "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("kind.pcd")); },
+                      {"field 'y'", "invalid SIZE/TYPE"});
+}
+
+TEST (Sequence, PcdDataSizeMismatchIsAnError)
+{
+  TempDir dir;
+  // Binary: one byte short of 100 points.
+  pcl::io::savePCDFileBinary(dir.file("short.pcd"), makeCloud(100));
+  std::string bytes = readBytes(dir.file("short.pcd"));
+  bytes.pop_back();
+  writeBytes(dir.file("short.pcd"), bytes);
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("short.pcd")); },
+                      {dir.file("short.pcd"), "truncated", "needs 1600 bytes", "ends after 1599"});
+  // Compressed: the stored uncompressed size disagrees with POINTS x point size.
+  pcl::io::savePCDFileBinaryCompressed(dir.file("usize.pcd"), makeCloud(100));
+  bytes = readBytes(dir.file("usize.pcd"));
+  const std::size_t data = bytes.find("DATA binary_compressed\n") + 23;
+  const std::uint32_t wrong = 10000;
+  std::memcpy(&bytes[data + 4], &wrong, 4);
+  writeBytes(dir.file("usize.pcd"), bytes);
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("usize.pcd")); },
+                      {dir.file("usize.pcd"), "corrupt", "10000 uncompressed bytes",
+                       "needs 1600"});
+  // Ascii: more data lines than POINTS.
+  writeText(dir.file("long.pcd"), "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                                  "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n4 5 6\n");
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("long.pcd")); },
+                      {"line 10", "more data lines than POINTS = 1"});
+}
+
+TEST (Sequence, PcdCompressedGarbageIsAnError)
+{
+  TempDir dir;
+  pcl::io::savePCDFileBinaryCompressed(dir.file("g.pcd"), makeCloud(100));
+  std::string bytes = readBytes(dir.file("g.pcd"));
+  const std::size_t data = bytes.find("DATA binary_compressed\n") + 23;
+  ASSERT_LT(data + 8, bytes.size());
+  for (std::size_t i = data + 8; i < bytes.size(); ++i) // keep the two size words
+    bytes[i] = static_cast<char>(i * 131 + 7);
+  writeBytes(dir.file("g.pcd"), bytes);
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("g.pcd")); },
+                      {dir.file("g.pcd"), "corrupt", "does not decompress",
+                       "byte " + std::to_string(data + 8)});
+  // An absurd compressed size: truncated.
+  bytes = readBytes(dir.file("g.pcd"));
+  const std::uint32_t huge = 0x00ffffff;
+  std::memcpy(&bytes[data], &huge, 4);
+  writeBytes(dir.file("g.pcd"), bytes);
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("g.pcd")); },
+                      {"truncated", "compressed data", std::to_string(huge) + " bytes"});
 }
 
 // ---- poses and calibration -------------------------------------------------------------------

@@ -1,6 +1,7 @@
 #ifndef PCL_WGICP_IMPL_POINT_WEIGHT_ESTIMATION_HPP_
 #define PCL_WGICP_IMPL_POINT_WEIGHT_ESTIMATION_HPP_
 
+#include <pcl_wgicp/core/model_cache.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
@@ -77,7 +78,7 @@ template <typename PointInT, typename PointOutT>
 void
 PointWeightEstimation<PointInT, PointOutT>::setModel(const std::string& path)
 {
-  setModel(core::loadModel(resolveModelPath(path)));
+  setModel(*core::loadModelCached(resolveModelPath(path))); // read once per process
 }
 
 template <typename PointInT, typename PointOutT>

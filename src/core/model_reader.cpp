@@ -1,121 +1,23 @@
 #include <pcl_wgicp/core/model_io.h>
 
-#include <cctype>
+#include "model_format.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <fstream>
-#include <iomanip>
+#include <iterator>
 #include <set>
-#include <sstream>
 
 namespace pcl_wgicp
 {
 namespace core
 {
 
+using namespace format;
+
 namespace
 {
-
-// Codes stored in the architecture section (docs/MODEL_FORMAT.md).
-constexpr std::uint32_t kActivationLeakyRelu = 1;
-constexpr std::uint32_t kPoolingMax = 1;
-constexpr std::uint32_t kOutputSigmoid = 1;
-constexpr std::uint32_t kDtypeFloat64 = 1;
-
-// Sanity limits: a corrupt count never turns into a huge allocation.
-constexpr std::uint32_t kMaxLayers = 64;
-constexpr std::uint32_t kMaxNameLength = 64;
-constexpr std::uint32_t kMaxDescriptionLength = 1u << 20;
-
-std::string
-hex64(std::uint64_t v)
-{
-  std::ostringstream s;
-  s << "0x" << std::hex << std::setw(16) << std::setfill('0') << v;
-  return s.str();
-}
-
-/** Printable form of a few raw bytes. */
-std::string
-printable(const std::uint8_t* data, std::size_t n)
-{
-  std::ostringstream s;
-  s << '"';
-  for (std::size_t i = 0; i < n; ++i) {
-    if (data[i] >= 0x20 && data[i] < 0x7f && data[i] != '"' && data[i] != '\\')
-      s << static_cast<char>(data[i]);
-    else
-      s << "\\x" << std::hex << std::setw(2) << std::setfill('0')
-        << static_cast<int>(data[i]) << std::dec;
-  }
-  s << '"';
-  return s.str();
-}
-
-std::string
-tensorName(const NetworkArchitecture& arch, int l, bool weight)
-{
-  const bool point = l < arch.numPointLayers();
-  const int index = point ? l : l - arch.numPointLayers();
-  return std::string(point ? "point." : "head.") + std::to_string(index)
-         + (weight ? ".weight" : ".bias");
-}
-
-std::string
-shapeString(const std::vector<std::uint32_t>& dims)
-{
-  std::string s = "[";
-  for (std::size_t i = 0; i < dims.size(); ++i)
-    s += (i ? ", " : "") + std::to_string(dims[i]);
-  return s + "]";
-}
-
-bool
-validFeatureName(const std::string& name)
-{
-  if (name.empty() || name.size() > kMaxNameLength)
-    return false;
-  for (const char c : name)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_'))
-      return false;
-  return true;
-}
-
-/** Little-endian writer. */
-class Writer
-{
-public:
-  void u32(std::uint32_t v)
-  {
-    for (int i = 0; i < 4; ++i)
-      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
-  void u64(std::uint64_t v)
-  {
-    for (int i = 0; i < 8; ++i)
-      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
-  void f64(double v)
-  {
-    std::uint64_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    u64(bits);
-  }
-  void string(const std::string& s)
-  {
-    u32(static_cast<std::uint32_t>(s.size()));
-    bytes_.insert(bytes_.end(), s.begin(), s.end());
-  }
-  std::vector<std::uint8_t>& bytes()
-  {
-    return bytes_;
-  }
-
-private:
-  std::vector<std::uint8_t> bytes_;
-};
 
 /** Bounds-checked little-endian reader over the whole file; offsets are file offsets.
  */
@@ -212,166 +114,6 @@ private:
 };
 
 } // namespace
-
-// ---------------------------------------------------------------- errors, checksum
-
-ModelError::ModelError(const std::string& source,
-                       const std::string& reason,
-                       std::int64_t offset)
-    : std::runtime_error("pcl_wgicp model '" + source + "': " + reason
-                         + (offset >= 0
-                                ? " (at byte offset " + std::to_string(offset) + ")"
-                                : std::string())),
-      source_(source), reason_(reason), offset_(offset)
-{
-}
-
-std::uint64_t
-fnv1a64(const std::uint8_t* data, std::size_t size)
-{
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (std::size_t i = 0; i < size; ++i) {
-    h ^= data[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
-void
-validateModel(const Model& model, const std::string& source)
-{
-  const auto fail = [&](const std::string& why) { throw ModelError(source, why); };
-  const std::string arch_error = model.architecture.validationError();
-  if (!arch_error.empty())
-    fail("invalid architecture: " + arch_error);
-  const std::size_t d = static_cast<std::size_t>(model.architecture.input_dim);
-  if (model.feature_names.size() != d)
-    fail(std::to_string(model.feature_names.size()) + " feature names for "
-         + std::to_string(d) + " inputs");
-  std::set<std::string> seen;
-  for (const auto& name : model.feature_names) {
-    if (!validFeatureName(name))
-      fail("feature name '" + name + "' is not 1-64 characters of [A-Za-z0-9_]");
-    if (!seen.insert(name).second)
-      fail("feature '" + name + "' appears twice");
-  }
-  if (static_cast<std::size_t>(model.feature_mean.size()) != d
-      || static_cast<std::size_t>(model.feature_std.size()) != d)
-    fail("standardisation statistics do not have one mean and std per input");
-  for (std::size_t i = 0; i < d; ++i) {
-    if (!std::isfinite(model.feature_mean(i)))
-      fail("mean of feature '" + model.feature_names[i] + "' is not finite");
-    if (!std::isfinite(model.feature_std(i)) || !(model.feature_std(i) > 0.0))
-      fail("std of feature '" + model.feature_names[i]
-           + "' is not finite and positive");
-  }
-  if (model.parameters.size() != model.architecture.numParameters())
-    fail(std::to_string(model.parameters.size()) + " parameters, the architecture has "
-         + std::to_string(model.architecture.numParameters()));
-  if (!model.parameters.allFinite())
-    fail("a parameter is NaN or infinite");
-  if (model.description.size() > kMaxDescriptionLength)
-    fail("description longer than 1 MiB");
-}
-
-// ---------------------------------------------------------------- write
-
-std::vector<std::uint8_t>
-writeModelToBuffer(const Model& model)
-{
-  validateModel(model, "<writing>");
-  const NetworkArchitecture& arch = model.architecture;
-  Writer w;
-  // Header; the payload size and checksum are patched in below.
-  for (const char c : kModelMagic)
-    w.bytes().push_back(static_cast<std::uint8_t>(c));
-  w.u32(kModelFormatVersion);
-  w.u32(0); // reserved
-  w.u64(0); // payload size
-  w.u64(0); // checksum
-
-  // Architecture.
-  w.u32(static_cast<std::uint32_t>(arch.input_dim));
-  w.u32(static_cast<std::uint32_t>(arch.point_layers.size()));
-  for (const int s : arch.point_layers)
-    w.u32(static_cast<std::uint32_t>(s));
-  w.u32(static_cast<std::uint32_t>(arch.head_layers.size()));
-  for (const int s : arch.head_layers)
-    w.u32(static_cast<std::uint32_t>(s));
-  w.u32(kActivationLeakyRelu);
-  w.f64(arch.leaky_slope);
-  w.u32(kPoolingMax);
-  w.u32(kOutputSigmoid);
-
-  // Input features.
-  w.u32(static_cast<std::uint32_t>(model.feature_names.size()));
-  for (std::size_t i = 0; i < model.feature_names.size(); ++i) {
-    w.string(model.feature_names[i]);
-    w.f64(model.feature_mean(i));
-    w.f64(model.feature_std(i));
-  }
-
-  // Tensors: per layer the weight [out, in] row-major, then the bias [out].
-  w.u32(static_cast<std::uint32_t>(2 * arch.numLayers()));
-  for (int l = 0; l < arch.numLayers(); ++l) {
-    const int rows = arch.layerOutputSize(l);
-    const int cols = arch.layerInputSize(l);
-    const double* weight = model.parameters.data() + arch.weightOffset(l);
-    w.string(tensorName(arch, l, true));
-    w.u32(kDtypeFloat64);
-    w.u32(2);
-    w.u32(static_cast<std::uint32_t>(rows));
-    w.u32(static_cast<std::uint32_t>(cols));
-    for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c)
-        w.f64(
-            weight[r + static_cast<Eigen::Index>(c) * rows]); // column-major in memory
-    const double* bias = model.parameters.data() + arch.biasOffset(l);
-    w.string(tensorName(arch, l, false));
-    w.u32(kDtypeFloat64);
-    w.u32(1);
-    w.u32(static_cast<std::uint32_t>(rows));
-    for (int r = 0; r < rows; ++r)
-      w.f64(bias[r]);
-  }
-
-  w.string(model.description);
-
-  std::vector<std::uint8_t>& bytes = w.bytes();
-  const std::uint64_t payload = bytes.size() - kModelHeaderSize;
-  const std::uint64_t checksum = fnv1a64(bytes.data() + kModelHeaderSize, payload);
-  for (int i = 0; i < 8; ++i) {
-    bytes[16 + i] = static_cast<std::uint8_t>(payload >> (8 * i));
-    bytes[24 + i] = static_cast<std::uint8_t>(checksum >> (8 * i));
-  }
-  return std::move(bytes);
-}
-
-void
-saveModel(const Model& model, const std::string& path)
-{
-  const std::vector<std::uint8_t> bytes = writeModelToBuffer(model);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw ModelError(
-          path, "cannot open '" + tmp + "' for writing: " + std::strerror(errno));
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    out.close();
-    if (!out)
-      throw ModelError(path, "writing '" + tmp + "' failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw ModelError(path, "cannot move the written file into place: " + ec.message());
-  }
-}
-
-// ---------------------------------------------------------------- read
 
 Model
 readModelFromBuffer(const std::uint8_t* data,

@@ -1,0 +1,253 @@
+#include <pcl_wgicp/io/pcd_reader.h>
+
+#include "text_file.h"
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/io/pcd_io.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+namespace pcl_wgicp
+{
+namespace io
+{
+
+namespace
+{
+
+using detail::fail;
+using detail::parseNumber;
+using detail::readWholeFile;
+using detail::splitLines;
+using detail::splitWords;
+
+/** One scalar of a PCLPointCloud2 field, converted to float. */
+float
+readScalar(const std::uint8_t* p, std::uint8_t datatype)
+{
+  switch (datatype) {
+  case pcl::PCLPointField::INT8: {
+    std::int8_t v;
+    std::memcpy(&v, p, 1);
+    return static_cast<float>(v);
+  }
+  case pcl::PCLPointField::UINT8: {
+    std::uint8_t v;
+    std::memcpy(&v, p, 1);
+    return static_cast<float>(v);
+  }
+  case pcl::PCLPointField::INT16: {
+    std::int16_t v;
+    std::memcpy(&v, p, 2);
+    return static_cast<float>(v);
+  }
+  case pcl::PCLPointField::UINT16: {
+    std::uint16_t v;
+    std::memcpy(&v, p, 2);
+    return static_cast<float>(v);
+  }
+  case pcl::PCLPointField::INT32: {
+    std::int32_t v;
+    std::memcpy(&v, p, 4);
+    return static_cast<float>(v);
+  }
+  case pcl::PCLPointField::UINT32: {
+    std::uint32_t v;
+    std::memcpy(&v, p, 4);
+    return static_cast<float>(v);
+  }
+  case pcl::PCLPointField::FLOAT32: {
+    float v;
+    std::memcpy(&v, p, 4);
+    return v;
+  }
+  case pcl::PCLPointField::FLOAT64: {
+    double v;
+    std::memcpy(&v, p, 8);
+    return static_cast<float>(v);
+  }
+  default:
+    return std::numeric_limits<float>::quiet_NaN();
+  }
+}
+
+bool
+isKnownDatatype(std::uint8_t datatype)
+{
+  return datatype >= pcl::PCLPointField::INT8
+         && datatype <= pcl::PCLPointField::FLOAT64;
+}
+
+/** PCL 1.13 reads ascii lines with too few values, and words that are not numbers,
+ * without an error (it warns, or silently stores 0): check the data section here so
+ * a malformed ascii file is an error naming the line. */
+void
+checkAsciiData(const std::string& path,
+               std::size_t data_offset,
+               std::uint64_t points,
+               std::uint64_t values_per_point)
+{
+  const std::string text = readWholeFile(path);
+  const std::size_t data_line = static_cast<std::size_t>(std::count(
+      text.begin(), text.begin() + std::min(data_offset, text.size()), '\n'));
+  const std::vector<std::string> lines = splitLines(text.substr(data_offset));
+  std::uint64_t seen = 0;
+  for (std::size_t k = 0; k < lines.size(); ++k) {
+    const std::vector<std::string> words = splitWords(lines[k]);
+    if (words.empty())
+      continue;
+    const std::size_t line_number = data_line + 1 + k;
+    if (seen == points)
+      fail(path,
+           "line " + std::to_string(line_number)
+               + ": more data lines than POINTS = " + std::to_string(points));
+    if (words.size() != values_per_point)
+      fail(path,
+           "line " + std::to_string(line_number) + ": expected "
+               + std::to_string(values_per_point) + " values, found "
+               + std::to_string(words.size()));
+    for (const std::string& word : words) {
+      double v = 0.0;
+      if (!parseNumber(word, v))
+        fail(path,
+             "line " + std::to_string(line_number) + ": '" + word
+                 + "' is not a number");
+    }
+    ++seen;
+  }
+  if (seen != points)
+    fail(path,
+         "truncated: " + std::to_string(seen) + " data lines after line "
+             + std::to_string(data_line) + ", POINTS = " + std::to_string(points));
+}
+
+/** Why PCL could not decode a binary or binary_compressed data section, in words
+ * with byte offsets (PCL has already refused the file; this only names the cause). */
+std::string
+describeDecodeFailure(const std::string& path,
+                      int data_type,
+                      std::size_t data_offset,
+                      std::uint64_t expected,
+                      std::uint64_t points)
+{
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(path, ec);
+  const std::uint64_t available = size > data_offset ? size - data_offset : 0;
+  if (data_type == 1)
+    return available < expected
+               ? "truncated: binary data starts at byte " + std::to_string(data_offset)
+                     + " and needs " + std::to_string(expected) + " bytes for "
+                     + std::to_string(points) + " points, but the file ends after "
+                     + std::to_string(available) + " (at byte " + std::to_string(size)
+                     + ")"
+               : "PCL could not decode the binary data starting at byte "
+                     + std::to_string(data_offset);
+  if (available < 8)
+    return "truncated: the compressed-size words at byte " + std::to_string(data_offset)
+           + " are missing";
+  std::uint32_t sizes[2] = { 0, 0 }; // compressed, uncompressed
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(static_cast<std::streamoff>(data_offset));
+  in.read(reinterpret_cast<char*>(sizes), sizeof sizes);
+  if (available - 8 < sizes[0])
+    return "truncated: compressed data at byte " + std::to_string(data_offset + 8)
+           + " needs " + std::to_string(sizes[0]) + " bytes, the file ends after "
+           + std::to_string(available - 8);
+  if (sizes[1] != expected)
+    return "corrupt: byte " + std::to_string(data_offset + 4) + " says "
+           + std::to_string(sizes[1]) + " uncompressed bytes, the header needs "
+           + std::to_string(expected);
+  return "corrupt: the compressed data at byte " + std::to_string(data_offset + 8)
+         + " does not decompress to the " + std::to_string(expected)
+         + " bytes the header needs";
+}
+
+} // namespace
+
+pcl::PointCloud<pcl::PointXYZI>::Ptr
+loadPcd(const std::string& path)
+{
+  if (!std::ifstream(path, std::ios::binary))
+    fail(path, std::string("cannot open for reading (") + std::strerror(errno) + ")");
+  pcl::PCDReader reader;
+  pcl::PCLPointCloud2 blob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0, data_type = 0;
+  unsigned int data_offset = 0;
+  if (reader.readHeader(
+          path, blob, origin, orientation, version, data_type, data_offset)
+      < 0)
+    fail(path,
+         "PCL's PCD reader rejects the header (FIELDS, SIZE, TYPE and COUNT need one "
+         "entry per field, WIDTH x HEIGHT must equal POINTS)");
+  // PCL 1.13 accepts a header without FIELDS or DATA line (and then crashes reading
+  // it).
+  if (blob.fields.empty() || data_offset == 0)
+    fail(path,
+         "no FIELDS or no DATA line in the header (not a PCD file, or a truncated "
+         "header)");
+  // PCL 1.13 accepts a TYPE/SIZE pair it cannot decode (and reads garbage).
+  std::uint64_t values_per_point = 0;
+  for (const pcl::PCLPointField& f : blob.fields) {
+    if (!isKnownDatatype(f.datatype))
+      fail(path, "header: field '" + f.name + "' has an invalid SIZE/TYPE");
+    values_per_point += f.count;
+  }
+  const std::uint64_t points = static_cast<std::uint64_t>(blob.width) * blob.height;
+  if (data_type == 0)
+    checkAsciiData(path, data_offset, points, values_per_point);
+  const std::uint64_t expected = static_cast<std::uint64_t>(blob.point_step) * points;
+  if (reader.read(path, blob) < 0)
+    fail(path, describeDecodeFailure(path, data_type, data_offset, expected, points));
+
+  const pcl::PCLPointField* fx = nullptr;
+  const pcl::PCLPointField* fy = nullptr;
+  const pcl::PCLPointField* fz = nullptr;
+  const pcl::PCLPointField* fi = nullptr;
+  for (const pcl::PCLPointField& f : blob.fields) {
+    if (f.name == "x")
+      fx = &f;
+    else if (f.name == "y")
+      fy = &f;
+    else if (f.name == "z")
+      fz = &f;
+    else if (f.name == "intensity")
+      fi = &f;
+  }
+  if (!fx || !fy || !fz)
+    fail(path, "has no x, y and z fields");
+  for (const pcl::PCLPointField* f : { fx, fy, fz, fi })
+    if (f && (!isKnownDatatype(f->datatype) || f->offset >= blob.point_step))
+      fail(path, "field '" + f->name + "' has an unsupported type");
+
+  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
+  if (blob.data.size() < n * blob.point_step)
+    fail(path, "decoded data is shorter than POINTS × point size (corrupt file)");
+  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZI>);
+  cloud->resize(n);
+  bool dense = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t* base = blob.data.data() + i * blob.point_step;
+    pcl::PointXYZI& p = (*cloud)[i];
+    p.x = readScalar(base + fx->offset, fx->datatype);
+    p.y = readScalar(base + fy->offset, fy->datatype);
+    p.z = readScalar(base + fz->offset, fz->datatype);
+    p.intensity = fi ? readScalar(base + fi->offset, fi->datatype) : 0.0f;
+    dense = dense && std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+  }
+  cloud->width = blob.width;
+  cloud->height = blob.height;
+  cloud->is_dense = dense;
+  return cloud;
+}
+
+} // namespace io
+} // namespace pcl_wgicp
