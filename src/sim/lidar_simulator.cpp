@@ -88,7 +88,6 @@ LidarSimulator::LidarSimulator(const PoseVector& path,
   m.scene.reset(
       new StreetScene(parameters.scene, parameters.seed, ground, std::move(extended)));
   m.caster.reset(new RayCaster(*m.scene, lidar));
-  m.buildScene(RoadClearance(m.line));
 }
 
 LidarSimulator::~LidarSimulator() = default;
