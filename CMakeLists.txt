@@ -43,7 +43,7 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
   $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds -Wno-use-after-free>
   $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
 
-file(GLOB PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
 target_include_directories(pcl_wgicp PUBLIC

@@ -174,17 +174,26 @@ computeSegmentDrift(const PoseVector& reference,
   return averageSegmentErrors(computeSegmentErrors(reference, estimate, lengths, step_size));
 }
 
+PoseError
+computePoseError(const Eigen::Matrix4d& reference, const Eigen::Matrix4d& estimate)
+{
+  const Eigen::Matrix4d error = rigidInverse(reference) * estimate;
+  PoseError e;
+  e.translation_m = error.topRightCorner<3, 1>().norm();
+  e.rotation_deg = rotationAngle(error.topLeftCorner<3, 3>()) * 180.0 / M_PI;
+  return e;
+}
+
 RelativePoseErrors
 computeRelativePoseErrors(const PoseVector& reference, const PoseVector& estimate)
 {
   checkSameLength(reference, estimate, "computeRelativePoseErrors");
   RelativePoseErrors rpe;
   for (std::size_t i = 1; i < reference.size(); ++i) {
-    const Eigen::Matrix4d delta_ref = rigidInverse(reference[i - 1]) * reference[i];
-    const Eigen::Matrix4d delta_est = rigidInverse(estimate[i - 1]) * estimate[i];
-    const Eigen::Matrix4d error = rigidInverse(delta_ref) * delta_est;
-    rpe.translation_m.push_back(error.topRightCorner<3, 1>().norm());
-    rpe.rotation_deg.push_back(rotationAngle(error.topLeftCorner<3, 3>()) * 180.0 / M_PI);
+    const PoseError e = computePoseError(rigidInverse(reference[i - 1]) * reference[i],
+                                         rigidInverse(estimate[i - 1]) * estimate[i]);
+    rpe.translation_m.push_back(e.translation_m);
+    rpe.rotation_deg.push_back(e.rotation_deg);
   }
   return rpe;
 }

@@ -4,6 +4,8 @@
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/se3.h>
 #include <pcl_wgicp/core/training_losses.h>
+#include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/odometry/odometry.h>
 #include <pcl_wgicp/wgicp.h>
 
 #include <pcl/console/print.h>
@@ -75,15 +77,6 @@ resolveThreads(int threads)
 
 } // namespace
 
-void
-poseError(const Eigen::Matrix4d& T, const Eigen::Matrix4d& T_gt, double& translation,
-          double& rotation_deg)
-{
-  const Eigen::Matrix4d E = T_gt.inverse() * T;
-  translation = E.topRightCorner<3, 1>().norm();
-  rotation_deg = core::rotationAngle(E.topLeftCorner<3, 3>()) * 180.0 / M_PI;
-}
-
 namespace
 {
 
@@ -111,9 +104,17 @@ deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& feat
   return rejectionWeights(network, features, rejection);
 }
 
+/** A validation frame's features, computed once (they do not depend on the network). */
+struct Trainer::ValidationFrame {
+  bool ok = false;
+  CloudFeatures features;
+};
+
 struct Trainer::Impl {
   std::vector<std::shared_ptr<const Sequence>> training;
   std::vector<std::shared_ptr<const Sequence>> validation;
+  std::vector<std::vector<ValidationFrame>>
+      validation_frames; // per validation sequence
   Registration registration;
   core::WeightNetwork<float> source_net;
   core::WeightNetwork<float> target_net;
@@ -159,6 +160,19 @@ Trainer::addValidationSequence(std::shared_ptr<const Sequence> sequence)
 
 namespace
 {
+
+/** dst = src (parameters, standardisation), running on the given threads. */
+void
+copyNetwork(const core::WeightNetwork<float>& src,
+            int threads,
+            core::WeightNetwork<float>& dst)
+{
+  if (dst.getArchitecture() != src.getArchitecture())
+    dst = core::WeightNetwork<float>(src.getArchitecture());
+  dst.setParameters(src.getParameters());
+  dst.setInputStandardization(src.getInputMean(), src.getInputStd());
+  dst.setNumberOfThreads(threads);
+}
 
 std::vector<PairIndex>
 allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
@@ -240,13 +254,8 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   core::SigmoidRejection target_rejection, source_rejection;
   std::vector<float> target_weights(target.size(), 1.0f), source_weights(source.size(), 1.0f);
   if (network) {
-    for (core::WeightNetwork<float>* net : { &m.source_net, &m.target_net }) {
-      if (net->getArchitecture() != network->getArchitecture())
-        *net = core::WeightNetwork<float>(network->getArchitecture());
-      net->setParameters(network->getParameters());
-      net->setInputStandardization(network->getInputMean(), network->getInputStd());
-      net->setNumberOfThreads(threads);
-    }
+    for (core::WeightNetwork<float>* net : { &m.source_net, &m.target_net })
+      copyNetwork(*network, threads, *net);
     target_weights = rejectionWeights(m.target_net, m.target_features.features, target_rejection);
     source_weights = rejectionWeights(m.source_net, m.source_features.features, source_rejection);
   }
@@ -281,7 +290,9 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   const Eigen::Matrix4d T = reg.getFinalTransformation();
   const core::PoseLoss loss = core::frobeniusPoseLoss(T, T_gt);
   result.loss = loss.value;
-  poseError(T, T_gt, result.translation_error, result.rotation_error);
+  const PoseError error_of_pose = computePoseError(T_gt, T);
+  result.translation_error = error_of_pose.translation_m;
+  result.rotation_error = error_of_pose.rotation_deg;
   if (!gradient || !network || result.loss > options_.max_loss)
     return result;
 
@@ -301,6 +312,88 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   return result;
 }
 
+const std::vector<Trainer::ValidationFrame>&
+Trainer::validationFrames(std::size_t s)
+{
+  Impl& m = *impl_;
+  if (m.validation_frames.size() < m.validation.size())
+    m.validation_frames.resize(m.validation.size());
+  std::vector<ValidationFrame>& frames = m.validation_frames[s];
+  const Sequence& sequence = *m.validation[s];
+  if (frames.size() != sequence.clouds.size()) {
+    frames.assign(sequence.clouds.size(), ValidationFrame());
+    std::string error;
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      frames[i].ok = computeCloudFeatures(*sequence.clouds[i],
+                                          options_.k_neighbours,
+                                          1e-3,
+                                          resolveThreads(options_.threads),
+                                          frames[i].features,
+                                          error);
+  }
+  return frames;
+}
+
+std::vector<std::vector<PairResult>>
+Trainer::validateSequence(const core::WeightNetwork<float>* network,
+                          std::size_t s,
+                          const std::vector<double>& ratios)
+{
+  const Sequence& sequence = *impl_->validation[s];
+  const std::vector<ValidationFrame>& frames = validationFrames(s);
+  const int threads = resolveThreads(options_.threads);
+  // Each frame's weights, once: as deployed (network) or every point 1 (plain GICP).
+  std::vector<std::shared_ptr<const std::vector<float>>> weights(frames.size());
+  if (network)
+    copyNetwork(*network, threads, impl_->target_net);
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    if (frames[i].ok)
+      weights[i] = std::make_shared<const std::vector<float>>(
+          network ? deployedWeights(impl_->target_net, frames[i].features.features)
+                  : std::vector<float>(sequence.clouds[i]->size(), 1.0f));
+  // results[t][r]: pair (t, t + 1) at ratio r; unconverged unless registered.
+  std::vector<std::vector<PairResult>> results(frames.size() > 0 ? frames.size() - 1
+                                                                 : 0,
+                                               std::vector<PairResult>(ratios.size()));
+  odometry::OdometryOptions o;
+  o.voxel_size = 0.0;
+  o.min_points = 0;
+  o.covariance_neighbours = options_.k_neighbours;
+  o.soft_correspondences = options_.soft_correspondences;
+  o.soft_scale = options_.soft_scale;
+  o.max_correspondence_distance = options_.max_correspondence_distance;
+  o.threads = threads;
+  for (std::size_t r = 0; r < ratios.size(); ++r) {
+    o.rejection_ratio = network ? ratios[r] : 0.0;
+    odometry::Odometry<pcl::PointXYZ, double> odo(o);
+    for (std::size_t t = 0; t < frames.size(); ++t) {
+      if (!frames[t].ok) { // the pairs with this frame fail; start again after it
+        odo.reset();
+        continue;
+      }
+      odometry::PreparedFrame<pcl::PointXYZ> frame;
+      frame.cloud = sequence.clouds[t];
+      frame.covariances = frames[t].features.covariances;
+      frame.weights = weights[t];
+      const Eigen::Matrix4d guess
+          = t == 0 ? Eigen::Matrix4d::Identity()
+                   : constantVelocityGuess(sequence, { s, t - 1, t });
+      const bool first = odo.getRecords().empty();
+      const odometry::FrameRecord& record = odo.addPreparedFrame(frame, guess);
+      if (first || !record.converged)
+        continue;
+      PairResult& result = results[t - 1][r];
+      const Eigen::Matrix4d T_gt = relativePose(sequence, t - 1, t);
+      result.converged = true;
+      result.loss = core::frobeniusPoseLoss(record.relative, T_gt).value;
+      const PoseError e = computePoseError(T_gt, record.relative);
+      result.translation_error = e.translation_m;
+      result.rotation_error = e.rotation_deg;
+    }
+  }
+  return results;
+}
+
 ValidationResult
 Trainer::validate(const core::WeightNetwork<float>* network)
 {
@@ -309,15 +402,12 @@ Trainer::validate(const core::WeightNetwork<float>* network)
   const std::vector<double> ratios
       = network ? options_.rejection_ratios : std::vector<double>{ 0.0 };
   for (std::size_t s = 0; s < impl_->validation.size(); ++s) {
-    const Sequence& sequence = *impl_->validation[s];
+    const std::vector<std::vector<PairResult>> results
+        = validateSequence(network, s, ratios);
     double sequence_error = 0.0;
     int sequence_ok = 0;
-    for (std::size_t t = 0; t + 1 < sequence.clouds.size(); ++t) {
-      const PairIndex pair{ s, t, t + 1 };
-      const Eigen::Matrix4d T_gt = relativePose(sequence, t, t + 1);
-      for (const double ratio : ratios) {
-        const PairResult r = runPair(network, *sequence.clouds[t], *sequence.clouds[t + 1], T_gt,
-                                     constantVelocityGuess(sequence, pair), nullptr, ratio);
+    for (const std::vector<PairResult>& pair : results)
+      for (const PairResult& r : pair) {
         ++out.pairs;
         if (!r.converged || r.loss > options_.max_loss) {
           ++out.failed;
@@ -330,7 +420,6 @@ Trainer::validate(const core::WeightNetwork<float>* network)
         sequence_error += r.translation_error;
         ++sequence_ok;
       }
-    }
     out.sequence_translation_error.push_back(sequence_ok ? sequence_error / sequence_ok : 0.0);
   }
   if (out.pairs > 0)

@@ -3,6 +3,7 @@
 // validates and runs.
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/train/dataset.h>
@@ -189,12 +190,11 @@ TEST(TrainerData, RelativePoseAndPoseError)
   seq.poses = { a, b };
   const Eigen::Matrix4d rel = train::relativePose(seq, 0, 1);
   EXPECT_DOUBLE_EQ(rel(0, 3), 2.0);
-  double t = 0.0, r = 0.0;
   Eigen::Matrix4d est = rel;
   est(1, 3) += 0.03;
-  train::poseError(est, rel, t, r);
-  EXPECT_NEAR(t, 0.03, 1e-12);
-  EXPECT_NEAR(r, 0.0, 1e-9);
+  const PoseError e = computePoseError(rel, est);
+  EXPECT_NEAR(e.translation_m, 0.03, 1e-12);
+  EXPECT_NEAR(e.rotation_deg, 0.0, 1e-9);
 }
 
 TEST(Trainer, RejectsBadOptions)
@@ -270,6 +270,57 @@ TEST(Trainer, TinySeededRunLowersTheLossAndIsReproducible)
     hi = std::max(hi, p.weight);
   }
   EXPECT_GT(hi - lo, 0.3f);
+}
+
+// validate() runs the odometry pipeline with cached features; it must give exactly what
+// registering each consecutive pair on its own (runPair, constant-velocity guess from
+// the truth, every ratio) gives.
+TEST(Trainer, ValidationEqualsThePairByPairDefinition)
+{
+  const auto seq = tinyDrive(23, 5);
+  train::TrainerOptions o = tinyOptions();
+  o.rejection_ratios = { 0.0, 0.3 };
+  train::Trainer trainer(o);
+  trainer.addTrainingSequence(seq);
+  trainer.addValidationSequence(seq);
+  core::WeightNetwork<float> net = initialNetwork(trainer);
+  for (const core::WeightNetwork<float>* network :
+       { static_cast<const core::WeightNetwork<float>*>(nullptr),
+         static_cast<const core::WeightNetwork<float>*>(&net) }) {
+    const train::ValidationResult v = trainer.validate(network);
+    double loss = 0.0, t_err = 0.0;
+    int pairs = 0, failed = 0;
+    const std::vector<double> ratios
+        = network ? o.rejection_ratios : std::vector<double>{ 0.0 };
+    for (std::size_t t = 0; t + 1 < seq->clouds.size(); ++t) {
+      const Eigen::Matrix4d guess
+          = t == 0 ? Eigen::Matrix4d::Identity() : train::relativePose(*seq, t - 1, t);
+      for (const double ratio : ratios) {
+        const train::PairResult r = trainer.runPair(network,
+                                                    *seq->clouds[t],
+                                                    *seq->clouds[t + 1],
+                                                    train::relativePose(*seq, t, t + 1),
+                                                    guess,
+                                                    nullptr,
+                                                    ratio);
+        ++pairs;
+        if (!r.converged || r.loss > o.max_loss) {
+          ++failed;
+          loss += o.max_loss;
+          continue;
+        }
+        loss += r.loss;
+        t_err += r.translation_error;
+      }
+    }
+    EXPECT_EQ(v.pairs, pairs);
+    EXPECT_EQ(v.failed, failed);
+    EXPECT_EQ(v.loss, loss / pairs) << (network ? "weighted" : "plain");
+    EXPECT_NEAR(v.translation_error, t_err / (pairs - failed), 1e-15);
+    EXPECT_GT(v.loss, 0.0);
+    // A second pass (features cached) is the same.
+    EXPECT_EQ(trainer.validate(network).loss, v.loss);
+  }
 }
 
 // The shipped default model: found without a name, validates on load, matches the

@@ -19,6 +19,8 @@
 
 #include <pcl_wgicp/io/sequence.h>
 
+#include <Eigen/Core>
+
 #include <cstddef>
 #include <vector>
 
@@ -107,9 +109,22 @@ computeSegmentDrift(const PoseVector& reference,
                     const std::vector<double>& lengths,
                     std::size_t step_size = 10);
 
+/** \brief The error of one (relative) pose against its reference. */
+struct PoseError {
+  double translation_m = 0.0; ///< ‖t(E)‖, metres
+  double rotation_deg = 0.0;  ///< angle of R(E), degrees
+};
+
+/** \brief Error E = T_ref⁻¹ T_est of an estimated pose against its reference (both
+ * rigid); the one relative-pose-error formula of the project (odometry, evaluation,
+ * training).
+ */
+PoseError computePoseError(const Eigen::Matrix4d& reference,
+                           const Eigen::Matrix4d& estimate);
+
 /** \brief Relative pose error of each pair of consecutive frames:
-  * E_i = (T_ref,i−1⁻¹ T_ref,i)⁻¹ (T_est,i−1⁻¹ T_est,i).
-  */
+ * E_i = (T_ref,i−1⁻¹ T_ref,i)⁻¹ (T_est,i−1⁻¹ T_est,i) (computePoseError of the steps).
+ */
 RelativePoseErrors
 computeRelativePoseErrors(const PoseVector& reference, const PoseVector& estimate);
 

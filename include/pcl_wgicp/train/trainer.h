@@ -193,17 +193,21 @@ public:
 
 private:
   struct Impl;
+  struct ValidationFrame;
+
+  /** The features of validation sequence s, computed on first use. */
+  const std::vector<ValidationFrame>& validationFrames(std::size_t s);
+
+  /** Odometry over validation sequence s at each ratio: results[t][r] for pair (t,
+   * t+1). */
+  std::vector<std::vector<PairResult>>
+  validateSequence(const core::WeightNetwork<float>* network,
+                   std::size_t s,
+                   const std::vector<double>& ratios);
+
   std::unique_ptr<Impl> impl_;
   TrainerOptions options_;
 };
-
-/** \brief Pose error of T against T_gt: translation (metres) and rotation (degrees)
- * of T_gt^-1 T. */
-void
-poseError(const Eigen::Matrix4d& T,
-          const Eigen::Matrix4d& T_gt,
-          double& translation,
-          double& rotation_deg);
 
 /** \brief The weights the registration uses for one cloud: the network's output
  * passed through the rejection transform sigmoid((w - mean) / std) (what training

@@ -1,0 +1,182 @@
+/**
+ * Frame-to-frame lidar odometry: a frame in, its pose out.
+ *
+ * Every frame goes through the same stage sequence (Odometry::addFrame):
+ *   1. deskew         (not yet: motion compensation with the velocity belongs here,
+ *                      before the downsampling)
+ *   2. downsample     voxel grid (OdometryOptions::voxel_size)
+ *   3. weights        optional PointWeightEstimation: covariances and per-point weights
+ *   4. guess          constant velocity: the previous frame's relative motion
+ *   5. register       source = this frame, target = the previous frame (scan-to-map
+ *                      registration would replace the target here by a local map)
+ *   6. keep           the frame, its covariances and weights become the next target
+ *                      without recomputation
+ * Frames prepared by the caller (downsampled, covariances, weights, e.g. from
+ * train::computeCloudFeatures) enter at stage 4 through addPreparedFrame.
+ * Every frame leaves a FrameRecord: pose, relative pose, guess, per-stage times,
+ * iterations, convergence and point count.
+ *
+ * Instantiated for (pcl::PointXYZ, double) and (pcl::PointXYZI, float).
+ */
+#pragma once
+
+#include <pcl_wgicp/io/sequence.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <Eigen/Core>
+#include <Eigen/StdVector>
+
+#include <cstddef>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace pcl_wgicp
+{
+namespace odometry
+{
+
+/** \brief The odometry's one exception type (bad frames, bad options). */
+class OdometryError : public std::runtime_error
+{
+public:
+  using std::runtime_error::runtime_error;
+};
+
+/** \brief Which registration aligns consecutive frames. */
+enum class RegistrationMethod {
+  WGICP,   ///< pcl_wgicp::WeightedGeneralizedIterativeClosestPoint (weights, reuse)
+  PCL_GICP ///< pcl::GeneralizedIterativeClosestPoint as users run it (the baseline)
+};
+
+/** \brief Everything the pipeline is parameterised by. */
+struct OdometryOptions {
+  /** \brief Registration of consecutive frames. Default WGICP. */
+  RegistrationMethod method = RegistrationMethod::WGICP;
+  /** \brief Voxel-grid leaf size in metres; 0 uses addFrame's clouds as they are.
+   * Default 0.5. */
+  double voxel_size = 0.5;
+  /** \brief Frames with fewer points (after downsampling) are refused. Default 30. */
+  std::size_t min_points = 30;
+  /** \brief Covariance neighbourhood k (setCorrespondenceRandomness). Default 20. */
+  int covariance_neighbours = 20;
+  /** \brief Target neighbours per source point k_d: 1 = hard GICP. Default 1. */
+  int soft_correspondences = 1;
+  /** \brief Soft-correspondence scale tau, metres. Default 1 (the registration's). */
+  double soft_scale = 1.0;
+  /** \brief Maximum correspondence distance, metres. Default 1.5. */
+  double max_correspondence_distance = 1.5;
+  /** \brief Fraction of the lowest-weighted points dropped per cloud. Default 0. */
+  double rejection_ratio = 0.0;
+  /** \brief Threads of the registration and the estimator; 0 = all cores. */
+  int threads = 0;
+  /** \brief Weight-network model (file or name) for PointWeightEstimation in addFrame;
+   * empty = no weights. WGICP only. */
+  std::string model;
+};
+
+/** \brief A frame ready for registration (stages 1-3 done). */
+template <typename PointT> struct PreparedFrame {
+  using Cloud = pcl::PointCloud<PointT>;
+  using Covariances
+      = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
+  /** \brief The (downsampled) cloud. */
+  typename Cloud::ConstPtr cloud;
+  /** \brief GICP covariances indexed like the cloud; null = the registration computes
+   * them (once: they are kept for the frame's turn as target). */
+  std::shared_ptr<Covariances> covariances;
+  /** \brief Per-point weights in [0, 1] indexed like the cloud; null = unweighted. */
+  std::shared_ptr<const std::vector<float>> weights;
+};
+
+/** \brief Milliseconds spent in each stage of one frame. */
+struct StageTimes {
+  double downsample = 0.0;     ///< voxel grid
+  double neighbourhoods = 0.0; ///< neighbourhoods and covariances, when timed apart
+  double network = 0.0;        ///< weight estimation (PointWeightEstimation: with its
+                               ///< neighbourhoods and covariances)
+  double registration = 0.0;   ///< setting up and aligning (covariances computed there
+                               ///< when none were given)
+};
+
+/** \brief What the pipeline did with one frame. */
+struct FrameRecord {
+  std::size_t index = 0;                                  ///< frame number, from 0
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();     ///< T_0_i (p_0 = T p_i)
+  Eigen::Matrix4d relative = Eigen::Matrix4d::Identity(); ///< T_{i-1}_i, registered
+  Eigen::Matrix4d guess = Eigen::Matrix4d::Identity();    ///< initial T_{i-1}_i
+  StageTimes ms;                                          ///< per-stage times
+  int iterations = 0;     ///< registration iterations (0 for the first frame)
+  bool converged = true;  ///< registration converged (true for the first frame)
+  std::size_t points = 0; ///< points of the registered (downsampled) cloud
+};
+
+/** \brief Frame-to-frame odometry with a constant-velocity guess; see the file comment.
+ * Not thread-safe. */
+template <typename PointT, typename Scalar = float> class Odometry
+{
+public:
+  using Cloud = pcl::PointCloud<PointT>;
+  using Frame = PreparedFrame<PointT>;
+
+  /** \throws OdometryError for options out of range */
+  explicit Odometry(const OdometryOptions& options);
+  ~Odometry();
+  Odometry(const Odometry&) = delete;
+  Odometry& operator=(const Odometry&) = delete;
+
+  /** \brief Run a raw frame through every stage.
+   * \throws OdometryError for a null cloud or fewer than min_points points after
+   *         downsampling (no pose is produced) */
+  const FrameRecord& addFrame(const typename Cloud::ConstPtr& scan);
+
+  /** \brief Register a prepared frame from the constant-velocity guess. \throws as
+   * addFrame */
+  const FrameRecord& addPreparedFrame(const Frame& frame);
+
+  /** \brief Register a prepared frame from the caller's guess T_{i-1}_i (ignored for
+   * the first frame). \throws as addFrame */
+  const FrameRecord& addPreparedFrame(const Frame& frame, const Eigen::Matrix4d& guess);
+
+  /** \brief Forget every frame: the next one is frame 0 at the identity. */
+  void reset();
+
+  /** \brief One record per frame so far. */
+  const std::vector<FrameRecord>& getRecords() const
+  {
+    return records_;
+  }
+
+  /** \brief The poses T_0_i of the frames so far. */
+  PoseVector getPoses() const;
+
+  /** \brief The options in use. */
+  const OdometryOptions& getOptions() const
+  {
+    return options_;
+  }
+
+private:
+  struct Impl;
+
+  /** Stages 2-3: downsample, estimate weights. */
+  Frame prepare(const typename Cloud::ConstPtr& scan, StageTimes& ms);
+
+  /** Stages 4-6 with the given guess. */
+  const FrameRecord&
+  track(const Frame& frame, const Eigen::Matrix4d& guess, StageTimes ms);
+
+  /** Stage 6: the frame (with the covariances the registration used) becomes the
+   * next target. */
+  void keepAsTarget(const Frame& frame);
+
+  std::unique_ptr<Impl> impl_;
+  OdometryOptions options_;
+  std::vector<FrameRecord> records_;
+};
+
+} // namespace odometry
+} // namespace pcl_wgicp
