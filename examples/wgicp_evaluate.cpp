@@ -18,9 +18,9 @@
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/model_path.h>
+#include <pcl_wgicp/odometry/odometry.h>
 #include <pcl_wgicp/train/dataset.h>
 #include <pcl_wgicp/train/trainer.h>
-#include <pcl_wgicp/wgicp.h>
 
 #include <pcl/console/parse.h>
 #include <pcl/console/print.h>
@@ -45,7 +45,6 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using Registration = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
 
 void
 printHelp(const char* program)
@@ -151,44 +150,36 @@ RunResult
 runOdometry(const Method& m, const std::vector<Frame>& frames, const pcl_wgicp::train::Sequence& seq,
             double tau, double max_corr, int threads)
 {
-  Registration reg;
-  reg.setNumberOfThreads(static_cast<unsigned int>(threads));
-  reg.setSoftCorrespondences(m.kd);
-  reg.setSoftCorrespondenceScale(tau);
-  reg.setMaxCorrespondenceDistance(max_corr);
-  reg.setRejectionRatio(m.kind == "plain" ? 0.0 : m.ratio);
+  pcl_wgicp::odometry::OdometryOptions options;
+  options.voxel_size = 0.0; // the sequences are downsampled
+  options.min_points = 0;
+  options.soft_correspondences = m.kd;
+  options.soft_scale = tau;
+  options.max_correspondence_distance = max_corr;
+  options.rejection_ratio = m.kind == "plain" ? 0.0 : m.ratio;
+  options.threads = threads;
+  pcl_wgicp::odometry::Odometry<pcl::PointXYZ, double> odometry(options);
   RunResult out;
-  out.estimate.push_back(Eigen::Matrix4d::Identity());
-  Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
-  std::vector<float> previous_weights = weightsFor(m, frames[0], 0);
-  for (std::size_t i = 1; i < frames.size(); ++i) {
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    pcl_wgicp::odometry::PreparedFrame<pcl::PointXYZ> frame;
+    frame.cloud = frames[i].cloud;
+    frame.covariances = frames[i].features.covariances;
     std::vector<float> weights = weightsFor(m, frames[i], i);
-    const auto t0 = Clock::now();
-    reg.setInputTarget(frames[i - 1].cloud);
-    reg.setTargetCovariances(frames[i - 1].features.covariances);
-    reg.setInputSource(frames[i].cloud);
-    reg.setSourceCovariances(frames[i].features.covariances);
-    if (weights.empty()) {
-      reg.clearSourceWeights();
-      reg.clearTargetWeights();
-    } else {
-      reg.setTargetWeights(previous_weights);
-      reg.setSourceWeights(weights);
-    }
-    pcl_wgicp::train::Cloud aligned;
-    reg.align(aligned, velocity);
+    if (!weights.empty())
+      frame.weights = std::make_shared<const std::vector<float>>(std::move(weights));
+    const pcl_wgicp::odometry::FrameRecord& record = odometry.addPreparedFrame(frame);
+    if (i == 0)
+      continue;
     FrameResult r;
-    r.ms_align = msSince(t0);
-    r.converged = reg.hasConverged();
-    Eigen::Matrix4d T = reg.getFinalTransformation();
-    if (!T.allFinite())
-      T = velocity;
-    pcl_wgicp::train::poseError(T, pcl_wgicp::train::relativePose(seq, i - 1, i), r.rpe_t, r.rpe_r);
+    r.ms_align = record.ms.registration;
+    r.converged = record.converged;
+    const pcl_wgicp::PoseError e
+        = pcl_wgicp::computePoseError(pcl_wgicp::train::relativePose(seq, i - 1, i), record.relative);
+    r.rpe_t = e.translation_m;
+    r.rpe_r = e.rotation_deg;
     out.frames.push_back(r);
-    out.estimate.push_back(out.estimate.back() * T);
-    velocity = T;
-    previous_weights = std::move(weights);
   }
+  out.estimate = odometry.getPoses();
   return out;
 }
 

@@ -14,20 +14,13 @@
  * same definition over 5…50 m segments) and the ATE. -out writes, per method, KITTI poses and a
  * per-frame CSV, and one top-view picture of all trajectories (trajectory.png).
  */
-// GCC 12 at -O3 reports a false -Warray-bounds inside Eigen's SSE loads when PCL's own GICP
-// (its SVD transformation estimation) is instantiated here; it is not in this program's code.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/io/odometry_csv.h>
 #include <pcl_wgicp/io/png_writer.h>
 #include <pcl_wgicp/io/sequence.h>
-#include <pcl_wgicp/point_weight_estimation.h>
-#include <pcl_wgicp/wgicp.h>
+#include <pcl_wgicp/odometry/odometry.h>
 
 #include <pcl/console/parse.h>
-#include <pcl/filters/voxel_grid.h>
-#include <pcl/registration/gicp.h>
 
 #include <omp.h>
 
@@ -38,8 +31,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -134,111 +125,29 @@ private:
 
 // ---- odometry ----------------------------------------------------------------------------------
 
-struct FrameRecord {
-  bool converged = true;
-  std::size_t points = 0;
-  double ms_pre = 0.0, ms_inference = 0.0, ms_align = 0.0;
-};
+using Odometry = pcl_wgicp::odometry::Odometry<pcl::PointXYZI>;
 
 /** One registration method running its own odometry over the frames. */
 struct Method {
   std::string name;
   std::array<std::uint8_t, 3> colour;
-  /** Align source to target from a guess; fills timing and convergence; returns T_target_source. */
-  std::function<Eigen::Matrix4d(const Cloud::Ptr& source, bool first, const Eigen::Matrix4d& guess,
-                                FrameRecord& record)>
-      step;
+  std::shared_ptr<Odometry> odometry;
   pcl_wgicp::PoseVector poses;
-  std::vector<FrameRecord> records;
-  Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
 };
 
-/** Our registration; with an estimator the points are weighted. */
-std::function<Eigen::Matrix4d(const Cloud::Ptr&, bool, const Eigen::Matrix4d&, FrameRecord&)>
-makeWgicpStep(const std::string& model, double rejection, int kd, double max_corr, int threads)
+std::shared_ptr<Odometry>
+makeOdometry(pcl_wgicp::odometry::RegistrationMethod method, const std::string& model, double voxel,
+             double rejection, int kd, double max_corr, int threads)
 {
-  using Reg = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI>;
-  using Estimator = pcl_wgicp::PointWeightEstimation<pcl::PointXYZI>;
-  struct State {
-    Reg reg;
-    std::unique_ptr<Estimator> estimator;
-    Cloud::Ptr previous;
-    Reg::MatricesVectorPtr previous_covariances;
-    pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr previous_weights;
-  };
-  auto state = std::make_shared<State>();
-  state->reg.setNumberOfThreads(static_cast<unsigned int>(threads));
-  state->reg.setMaxCorrespondenceDistance(max_corr);
-  state->reg.setSoftCorrespondences(kd);
-  state->reg.setRejectionRatio(rejection);
-  if (!model.empty()) {
-    state->estimator.reset(new Estimator);
-    state->estimator->setModel(model);
-    state->estimator->setNumberOfThreads(static_cast<unsigned int>(threads));
-  }
-  return [state](const Cloud::Ptr& source, bool first, const Eigen::Matrix4d& guess, FrameRecord& record) {
-    Reg::MatricesVectorPtr covariances;
-    pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr weights;
-    if (state->estimator) {
-      const auto t = Clock::now();
-      weights.reset(new pcl::PointCloud<pcl_wgicp::PointWeight>);
-      state->estimator->setInputCloud(source);
-      state->estimator->compute(*weights);
-      covariances = state->estimator->getCovariances();
-      record.ms_inference = msSince(t);
-    }
-    Eigen::Matrix4d result = Eigen::Matrix4d::Identity();
-    if (!first) {
-      const auto t = Clock::now();
-      state->reg.setInputSource(source);
-      if (covariances)
-        state->reg.setSourceCovariances(covariances);
-      if (weights)
-        state->reg.setSourceWeights(weights);
-      state->reg.setInputTarget(state->previous);
-      if (state->previous_covariances)
-        state->reg.setTargetCovariances(state->previous_covariances);
-      if (state->previous_weights)
-        state->reg.setTargetWeights(state->previous_weights);
-      Cloud aligned;
-      state->reg.align(aligned, guess.cast<float>());
-      record.converged = state->reg.hasConverged();
-      result = state->reg.getFinalTransformation().cast<double>();
-      covariances = state->reg.getSourceCovariances(); // the next frame's target covariances
-      record.ms_align = msSince(t);
-    }
-    state->previous = source;
-    state->previous_covariances = covariances;
-    state->previous_weights = weights;
-    return result;
-  };
-}
-
-/** pcl::GeneralizedIterativeClosestPoint as users run it (covariances computed every time). */
-std::function<Eigen::Matrix4d(const Cloud::Ptr&, bool, const Eigen::Matrix4d&, FrameRecord&)>
-makePclGicpStep(double max_corr)
-{
-  struct State {
-    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI> reg;
-    Cloud::Ptr previous;
-  };
-  auto state = std::make_shared<State>();
-  state->reg.setMaxCorrespondenceDistance(max_corr);
-  return [state](const Cloud::Ptr& source, bool first, const Eigen::Matrix4d& guess, FrameRecord& record) {
-    Eigen::Matrix4d result = Eigen::Matrix4d::Identity();
-    if (!first) {
-      const auto t = Clock::now();
-      state->reg.setInputSource(source);
-      state->reg.setInputTarget(state->previous);
-      Cloud aligned;
-      state->reg.align(aligned, guess.cast<float>());
-      record.converged = state->reg.hasConverged();
-      result = state->reg.getFinalTransformation().cast<double>();
-      record.ms_align = msSince(t);
-    }
-    state->previous = source;
-    return result;
-  };
+  pcl_wgicp::odometry::OdometryOptions o;
+  o.method = method;
+  o.voxel_size = voxel;
+  o.model = model;
+  o.rejection_ratio = rejection;
+  o.soft_correspondences = kd;
+  o.max_correspondence_distance = max_corr;
+  o.threads = threads;
+  return std::make_shared<Odometry>(o);
 }
 
 void
@@ -251,28 +160,6 @@ showProgress(std::size_t done, std::size_t total, double ms_per_frame)
   if (done == total)
     std::fprintf(stderr, "\n");
   std::fflush(stderr);
-}
-
-void
-writeCsv(const std::string& path, const Method& m, const pcl_wgicp::LidarSequence& sequence,
-         const pcl_wgicp::RelativePoseErrors* rpe, const std::vector<double>& ms_load)
-{
-  std::ofstream out(path);
-  out << "frame,file,tx,ty,tz,converged,rpe_t_m,rpe_r_deg,points_voxel,ms_load,ms_preprocessing,"
-         "ms_inference,ms_alignment\n";
-  char line[512];
-  for (std::size_t i = 0; i < m.poses.size(); ++i) {
-    const FrameRecord& r = m.records[i];
-    const double rt = rpe && i > 0 ? rpe->translation_m[i - 1] : std::nan("");
-    const double rr = rpe && i > 0 ? rpe->rotation_deg[i - 1] : std::nan("");
-    std::snprintf(line, sizeof(line), "%zu,%s,%.6f,%.6f,%.6f,%d,%.6f,%.6f,%zu,%.3f,%.3f,%.3f,%.3f\n", i,
-                  fs::path(sequence.getFramePaths()[i]).filename().string().c_str(), m.poses[i](0, 3),
-                  m.poses[i](1, 3), m.poses[i](2, 3), r.converged ? 1 : 0, rt, rr, r.points, ms_load[i],
-                  r.ms_pre, r.ms_inference, r.ms_align);
-    out << line;
-  }
-  if (!out)
-    throw pcl_wgicp::SequenceError(path + ": write error");
 }
 
 void
@@ -399,14 +286,16 @@ main(int argc, char** argv)
         T = first_inverse * T;
     }
 
+    using pcl_wgicp::odometry::RegistrationMethod;
     std::vector<Method> methods;
     methods.push_back({model.empty() ? "wgicp" : "wgicp_weighted", {30, 90, 220},
-                       makeWgicpStep(model, rejection, kd, max_corr, threads), {}, {}, Eigen::Matrix4d::Identity()});
+                       makeOdometry(RegistrationMethod::WGICP, model, voxel, rejection, kd, max_corr, threads), {}});
     if (compare) {
-      methods.push_back({"pcl_gicp", {220, 40, 40}, makePclGicpStep(max_corr), {}, {}, Eigen::Matrix4d::Identity()});
+      methods.push_back({"pcl_gicp", {220, 40, 40},
+                         makeOdometry(RegistrationMethod::PCL_GICP, "", voxel, 0.0, kd, max_corr, threads), {}});
       if (!model.empty())
-        methods.push_back({"wgicp_unweighted", {20, 170, 60}, makeWgicpStep("", 0.0, kd, max_corr, threads), {},
-                           {}, Eigen::Matrix4d::Identity()});
+        methods.push_back({"wgicp_unweighted", {20, 170, 60},
+                           makeOdometry(RegistrationMethod::WGICP, "", voxel, 0.0, kd, max_corr, threads), {}});
     }
     std::printf("sequence: %s (%zu of %zu frames, %s)\n", sequence.getFolder().c_str(), n, sequence.size(),
                 sequence.getFormat() == pcl_wgicp::LidarSequence::Format::PCD ? "PCD" : "KITTI .bin");
@@ -416,34 +305,21 @@ main(int argc, char** argv)
                 threads);
 
     std::vector<double> ms_load(n);
+    std::vector<std::string> file_names(n);
     double ms_total = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
       const auto frame_start = Clock::now();
-      auto t = Clock::now();
+      const auto t = Clock::now();
       const Cloud::Ptr cloud = sequence.load(i);
       ms_load[i] = msSince(t);
-      t = Clock::now();
-      Cloud::Ptr down(new Cloud);
-      pcl::VoxelGrid<pcl::PointXYZI> grid;
-      grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
-      grid.setInputCloud(cloud);
-      grid.filter(*down);
-      const double ms_pre = msSince(t);
-      if (down->size() < 30)
-        failWith(sequence.getFramePaths()[i] + ": only " + std::to_string(down->size()) +
-                 " points after voxel downsampling; use a smaller -voxel");
+      file_names[i] = fs::path(sequence.getFramePaths()[i]).filename().string();
       for (Method& m : methods) {
-        FrameRecord record;
-        record.points = down->size();
-        record.ms_pre = ms_pre;
-        const Eigen::Matrix4d relative = m.step(down, i == 0, m.velocity, record);
-        if (i == 0)
-          m.poses.push_back(Eigen::Matrix4d::Identity());
-        else {
-          m.poses.push_back(m.poses.back() * relative);
-          m.velocity = relative; // constant-velocity guess for the next frame
+        try {
+          m.poses.push_back(m.odometry->addFrame(cloud).pose);
         }
-        m.records.push_back(record);
+        catch (const pcl_wgicp::odometry::OdometryError& e) {
+          failWith(sequence.getFramePaths()[i] + ": " + e.what() + "; use a smaller -voxel");
+        }
       }
       ms_total += msSince(frame_start);
       showProgress(i + 1, n, ms_total / static_cast<double>(i + 1));
@@ -473,13 +349,13 @@ main(int argc, char** argv)
       }
       double pre = 0, inf = 0, aln = 0;
       std::size_t failed = 0;
-      for (const FrameRecord& r : m.records) {
-        pre += r.ms_pre;
-        inf += r.ms_inference;
-        aln += r.ms_align;
+      for (const pcl_wgicp::odometry::FrameRecord& r : m.odometry->getRecords()) {
+        pre += r.ms.downsample;
+        inf += r.ms.neighbourhoods + r.ms.network;
+        aln += r.ms.registration;
         failed += r.converged ? 0 : 1;
       }
-      const double k = static_cast<double>(m.records.size());
+      const double k = static_cast<double>(m.odometry->getRecords().size());
       std::printf("%-18s %6zu %9s %9s %9s %9s %10s %10s %8s %7.1f %7.1f %7.1f %7.1f%s\n", m.name.c_str(),
                   m.poses.size(), formatValue(100.0 * st.mean, "%.2f").c_str(),
                   formatValue(100.0 * st.median, "%.2f").c_str(), formatValue(sr.mean, "%.3f").c_str(),
@@ -499,12 +375,14 @@ main(int argc, char** argv)
       if (ec)
         failWith(out + ": cannot create folder (" + ec.message() + ")");
       for (const Method& m : methods) {
-        pcl_wgicp::saveKittiPoses((fs::path(out) / (m.name + "_poses.txt")).string(), m.poses);
+        pcl_wgicp::io::saveOdometryPoses((fs::path(out) / (m.name + "_poses.txt")).string(),
+                                         m.odometry->getRecords());
         pcl_wgicp::RelativePoseErrors rpe;
         if (reference)
           rpe = pcl_wgicp::computeRelativePoseErrors(*reference, m.poses);
-        writeCsv((fs::path(out) / (m.name + "_frames.csv")).string(), m, sequence, reference ? &rpe : nullptr,
-                 ms_load);
+        pcl_wgicp::io::saveOdometryFramesCsv((fs::path(out) / (m.name + "_frames.csv")).string(),
+                                             m.odometry->getRecords(), file_names, ms_load,
+                                             reference ? &rpe : nullptr);
       }
       drawTrajectories((fs::path(out) / "trajectory.png").string(), methods, reference.get());
       std::printf("wrote %s: ", out.c_str());

@@ -375,9 +375,9 @@ Trainer::validateSequence(const core::WeightNetwork<float>* network,
       frame.cloud = sequence.clouds[t];
       frame.covariances = frames[t].features.covariances;
       frame.weights = weights[t];
-      const Eigen::Matrix4d guess
-          = t == 0 ? Eigen::Matrix4d::Identity()
-                   : constantVelocityGuess(sequence, { s, t - 1, t });
+      Eigen::Matrix4d guess = Eigen::Matrix4d::Identity(); // pair (t - 1, t)
+      if (t > 0)
+        guess = constantVelocityGuess(sequence, { s, t - 1, t });
       const bool first = odo.getRecords().empty();
       const odometry::FrameRecord& record = odo.addPreparedFrame(frame, guess);
       if (first || !record.converged)

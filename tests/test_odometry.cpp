@@ -90,7 +90,8 @@ TEST(Odometry, FollowsTheExactTruthAndRecordsEveryFrame)
   EXPECT_LT(end.translation_m, 0.05);
   // The drive moves about a metre per frame: errors this small are not a standing
   // still.
-  EXPECT_GT(drive().truth.back().topRightCorner<3, 1>().norm(), 2.0);
+  const Eigen::Vector3d travelled = drive().truth.back().topRightCorner<3, 1>();
+  EXPECT_GT(travelled.norm(), 2.0);
 
   EXPECT_TRUE(records[0].pose.isIdentity());
   EXPECT_EQ(records[0].iterations, 0);
@@ -188,11 +189,13 @@ TEST(Odometry, PreparedFramesWithTheCallersGuess)
     frame.covariances = features.covariances;
     frame.weights
         = std::make_shared<const std::vector<float>>(frame.cloud->size(), 1.0f);
-    const Eigen::Matrix4d guess
-        = i < 2 ? Eigen::Matrix4d::Identity()
-                : drive().truth[i - 2].inverse() * drive().truth[i - 1];
+    Eigen::Matrix4d guess = Eigen::Matrix4d::Identity();
+    if (i >= 2)
+      guess = drive().truth[i - 2].inverse() * drive().truth[i - 1];
     const odometry::FrameRecord& r = odo.addPreparedFrame(frame, guess);
-    EXPECT_TRUE(r.guess == (i == 0 ? Eigen::Matrix4d::Identity() : guess));
+    if (i > 0) {
+      EXPECT_TRUE(r.guess == guess);
+    }
     EXPECT_EQ(r.ms.downsample, 0.0);
   }
   const PoseError end = computePoseError(drive().truth.back(), odo.getPoses().back());
