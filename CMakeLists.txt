@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.16)
 # Debian's PCL config pulls in VTK/MPI, whose checks need the C language.
-project(pcl_wgicp VERSION 0.1.0 LANGUAGES C CXX)
+project(pcl_wgicp VERSION 0.2.0 LANGUAGES C CXX)
 
 option(PCL_WGICP_BUILD_TESTS "Build the unit tests" ON)
 option(PCL_WGICP_BUILD_EXAMPLES "Build the example programs" ON)
@@ -31,8 +31,16 @@ include(CMakePackageConfigHelpers)
 find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search registration io features filters)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# Cairo draws the pictures (PNG, SVG, PDF); it stays private to the library.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 
 set(PCL_WGICP_MODEL_INSTALL_DIR "${CMAKE_INSTALL_FULL_DATADIR}/pcl_wgicp/models")
+# Installed programs find the library relative to themselves (<prefix>/bin -> <prefix>/lib), so an
+# install tree or an extracted package runs anywhere without LD_LIBRARY_PATH.
+file(RELATIVE_PATH PCL_WGICP_BIN_TO_LIB ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR})
+set(PCL_WGICP_PROGRAM_RPATH "$ORIGIN/${PCL_WGICP_BIN_TO_LIB}")
+file(RELATIVE_PATH PCL_WGICP_LIB_TO_MODEL_DIR ${CMAKE_INSTALL_FULL_LIBDIR} ${PCL_WGICP_MODEL_INSTALL_DIR})
 
 # Warnings for our own targets only.
 add_library(pcl_wgicp_warnings INTERFACE)
@@ -43,7 +51,7 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
   $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds -Wno-use-after-free>
   $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
 
-file(GLOB PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
 target_include_directories(pcl_wgicp PUBLIC
@@ -51,9 +59,10 @@ target_include_directories(pcl_wgicp PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(pcl_wgicp SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(pcl_wgicp PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX
-                      PRIVATE $<BUILD_INTERFACE:pcl_wgicp_warnings>)
+                      PRIVATE PkgConfig::CAIRO ${CMAKE_DL_LIBS} $<BUILD_INTERFACE:pcl_wgicp_warnings>)
 target_compile_definitions(pcl_wgicp PUBLIC ${PCL_DEFINITIONS}
   PRIVATE PCL_WGICP_MODEL_INSTALL_DIR="${PCL_WGICP_MODEL_INSTALL_DIR}"
+          PCL_WGICP_LIB_TO_MODEL_DIR="${PCL_WGICP_LIB_TO_MODEL_DIR}"
           PCL_WGICP_MODEL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 target_compile_features(pcl_wgicp PUBLIC cxx_std_17)
 set_target_properties(pcl_wgicp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
@@ -69,20 +78,32 @@ if(PCL_WGICP_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
-# ---- install + export: find_package(pcl_wgicp) -> pcl_wgicp::pcl_wgicp
+# ---- install + export: find_package(pcl_wgicp 0.2) -> pcl_wgicp::pcl_wgicp, pkg-config pcl_wgicp.
+# Components: "runtime" (library, programs, models, docs) and "dev" (headers, CMake, pkg-config).
+set(PCL_WGICP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
 install(TARGETS pcl_wgicp EXPORT pcl_wgicpTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS pcl_wgicp_warnings EXPORT pcl_wgicpTargets)
-install(DIRECTORY include/pcl_wgicp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pcl_wgicp/models)
-install(EXPORT pcl_wgicpTargets NAMESPACE pcl_wgicp:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime NAMELINK_COMPONENT dev
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+install(TARGETS pcl_wgicp_warnings EXPORT pcl_wgicpTargets COMPONENT dev)
+install(DIRECTORY include/pcl_wgicp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev)
+install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pcl_wgicp/models COMPONENT runtime)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
+install(EXPORT pcl_wgicpTargets NAMESPACE pcl_wgicp:: DESTINATION ${PCL_WGICP_CMAKE_DIR}
+        COMPONENT dev)
 configure_package_config_file(cmake/pcl_wgicpConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
+  INSTALL_DESTINATION ${PCL_WGICP_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicpConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)
+        DESTINATION ${PCL_WGICP_CMAKE_DIR} COMPONENT dev)
+# pkg-config: the prefix is found from the .pc file's own place, so the file is relocatable.
+file(RELATIVE_PATH PCL_WGICP_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+configure_file(cmake/pcl_wgicp.pc.in ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig
+        COMPONENT dev)
+
+include(cmake/Packaging.cmake)

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <string>
 
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -41,6 +42,12 @@ syntheticScene()
 int
 main(int argc, char** argv)
 {
+  if (argc == 2 && (std::string(argv[1]) == "-h" || std::string(argv[1]) == "--help")) {
+    std::cout << "Usage: " << argv[0] << " [source.pcd target.pcd [leaf_size_m]]\n"
+              << "Aligns two clouds with pcl_wgicp as a drop-in for pcl::GICP; without arguments,\n"
+              << "two copies of a synthetic scene, one rotated by 5 degrees.\n";
+    return 0;
+  }
   Cloud::Ptr source(new Cloud), target(new Cloud);
   if (argc >= 3) {
     if (pcl::io::loadPCDFile(argv[1], *source) != 0 || pcl::io::loadPCDFile(argv[2], *target) != 0) {

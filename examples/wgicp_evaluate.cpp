@@ -17,6 +17,7 @@
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/io/plot_xy.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/train/dataset.h>
 #include <pcl_wgicp/train/trainer.h>
@@ -215,69 +216,43 @@ struct Band {
   double mean = NAN, lo = NAN, hi = NAN;
 };
 
+/** Error against rejection ratio, one panel per data set: mean (line, dots) and the seeds' range
+ * (bars) of each kind, plain GICP dashed. The format follows the extension (.svg, .png, .pdf). */
 void
 writeSvg(const std::string& path, const std::vector<std::string>& datasets,
          const std::map<std::string, std::map<std::string, std::map<double, Band>>>& curves,
          const std::map<std::string, double>& plain)
 {
-  const double W = 460, H = 320, left = 60, right = 20, top = 40, bottom = 50;
-  std::ofstream svg(path);
-  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W * datasets.size() << "' height='" << H
-      << "' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' fill='white'/>\n";
-  const std::map<std::string, std::string> colour{ { "learned", "#d62728" },
-                                                   { "random", "#7f7f7f" },
-                                                   { "planarity", "#1f77b4" },
-                                                   { "learned_rank", "#ff9896" } };
+  namespace plot = pcl_wgicp::io;
+  const std::map<std::string, plot::Colour> colour{ { "learned", plot::paletteColour(1) },
+                                                    { "random", plot::paletteColour(7) },
+                                                    { "planarity", plot::paletteColour(0) },
+                                                    { "learned_rank", plot::paletteColour(4) } };
+  std::vector<plot::XyPlot> panels(datasets.size());
   for (std::size_t d = 0; d < datasets.size(); ++d) {
-    const double ox = W * d;
-    const auto& c = curves.at(datasets[d]);
-    double ymax = plain.at(datasets[d]);
-    for (const auto& kv : c)
-      for (const auto& p : kv.second)
-        if (std::isfinite(p.second.hi))
-          ymax = std::max(ymax, p.second.hi);
-    ymax *= 1.1;
-    const auto X = [&](double r) { return ox + left + (W - left - right) * r / 0.75; };
-    const auto Y = [&](double v) { return top + (H - top - bottom) * (1.0 - v / ymax); };
-    svg << "<text x='" << ox + W / 2 << "' y='20' text-anchor='middle' font-weight='bold'>"
-        << datasets[d] << "</text>\n";
-    svg << "<line x1='" << X(0) << "' y1='" << Y(0) << "' x2='" << X(0.75) << "' y2='" << Y(0)
-        << "' stroke='black'/>\n<line x1='" << X(0) << "' y1='" << Y(0) << "' x2='" << X(0)
-        << "' y2='" << Y(ymax) << "' stroke='black'/>\n";
-    for (double r : { 0.0, 0.25, 0.5, 0.75 })
-      svg << "<text x='" << X(r) << "' y='" << Y(0) + 16 << "' text-anchor='middle'>"
-          << static_cast<int>(r * 100) << "%</text>\n";
-    for (int k = 0; k <= 4; ++k) {
-      const double v = ymax * k / 4.0;
-      svg << "<text x='" << X(0) - 6 << "' y='" << Y(v) + 4 << "' text-anchor='end'>" << fmt("%.2f", v)
-          << "</text>\n";
-    }
-    svg << "<text x='" << ox + W / 2 << "' y='" << H - 12 << "' text-anchor='middle'>rejected points</text>\n";
-    svg << "<text x='" << ox + 14 << "' y='" << H / 2 << "' transform='rotate(-90 " << ox + 14 << " "
-        << H / 2 << ")' text-anchor='middle'>mean translational RPE (cm)</text>\n";
-    svg << "<line x1='" << X(0) << "' y1='" << Y(plain.at(datasets[d])) << "' x2='" << X(0.75)
-        << "' y2='" << Y(plain.at(datasets[d]))
-        << "' stroke='black' stroke-dasharray='5,4'/><text x='" << X(0.75) << "' y='"
-        << Y(plain.at(datasets[d])) - 4 << "' text-anchor='end'>plain GICP</text>\n";
-    int legend = 0;
-    for (const auto& kv : c) {
-      const std::string& col = colour.count(kv.first) ? colour.at(kv.first) : "black";
-      std::ostringstream pts;
-      for (const auto& p : kv.second) {
-        pts << X(p.first) << "," << Y(p.second.mean) << " ";
-        if (p.second.hi > p.second.lo)
-          svg << "<line x1='" << X(p.first) << "' y1='" << Y(p.second.lo) << "' x2='" << X(p.first)
-              << "' y2='" << Y(p.second.hi) << "' stroke='" << col << "'/>\n";
-        svg << "<circle cx='" << X(p.first) << "' cy='" << Y(p.second.mean) << "' r='3' fill='" << col
-            << "'/>\n";
+    plot::XyPlot& p = panels[d];
+    p.setLabels(datasets[d], "rejected points (%)", "mean translational RPE (cm)");
+    p.setIncludeZeroY(true);
+    p.setXRange(-3.0, 78.0);
+    p.addReferenceLine(plain.at(datasets[d]), "plain GICP", plot::Colour{ 0.0, 0.0, 0.0 });
+    std::size_t k = 0;
+    for (const auto& kv : curves.at(datasets[d])) {
+      plot::PlotSeries s{ kv.first, {}, {}, colour.count(kv.first) ? colour.at(kv.first) : plot::paletteColour(k), 2.0 };
+      s.marker_radius = 3.5;
+      for (const auto& q : kv.second) {
+        s.x.push_back(100.0 * q.first);
+        s.y.push_back(q.second.mean);
+        s.y_low.push_back(q.second.lo);
+        s.y_high.push_back(q.second.hi);
       }
-      svg << "<polyline points='" << pts.str() << "' fill='none' stroke='" << col
-          << "' stroke-width='2'/>\n";
-      svg << "<text x='" << X(0) + 10 << "' y='" << top + 14 * legend++ << "' fill='" << col << "'>"
-          << kv.first << "</text>\n";
+      p.addSeries(s);
+      ++k;
     }
   }
-  svg << "</svg>\n";
+  std::vector<const plot::Panel*> pointers;
+  for (const plot::XyPlot& p : panels)
+    pointers.push_back(&p);
+  plot::saveFigure(path, pointers, std::vector<int>(datasets.size(), 520), 400);
 }
 
 } // namespace

@@ -11,8 +11,9 @@
  *
  * With reference poses (-poses, or poses.txt / poses_reference.txt next to the frames) it reports
  * per-frame relative pose errors, KITTI t_rel / r_rel (or, for sequences shorter than 100 m, the
- * same definition over 5…50 m segments) and the ATE. -out writes, per method, KITTI poses and a
- * per-frame CSV, and one top-view picture of all trajectories (trajectory.png).
+ * same definition over 5…50 m segments) and the ATE. -out writes, per method, KITTI and TUM poses
+ * and a per-frame CSV, and one picture (trajectory.png): the trajectories from above and, with
+ * reference poses, the translational error of every frame against the distance travelled.
  */
 // GCC 12 at -O3 reports a false -Warray-bounds inside Eigen's SSE loads when PCL's own GICP
 // (its SVD transformation estimation) is instantiated here; it is not in this program's code.
@@ -20,7 +21,8 @@
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
 #include <pcl_wgicp/eval/odometry_metrics.h>
-#include <pcl_wgicp/io/png_writer.h>
+#include <pcl_wgicp/io/plot_xy.h>
+#include <pcl_wgicp/io/pose_formats.h>
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
@@ -82,55 +84,11 @@ printHelp(const char* program)
       "  -max_frames <n>       use only the first n frames\n"
       "  -compare              also run pcl::GeneralizedIterativeClosestPoint (and, with -model,\n"
       "                        our registration without weights) on the same frames\n"
-      "  -out <folder>         write <method>_poses.txt, <method>_frames.csv and trajectory.png\n"
+      "  -out <folder>         write <method>_poses.txt (KITTI), <method>_poses.tum (TUM, for evo),\n"
+      "                        <method>_frames.csv and trajectory.png\n"
       "  -h                    this help\n",
       program);
 }
-
-// ---- a tiny RGB canvas, saved with pcl_wgicp::io::writeRgbPng ---------------------------------
-
-class Image {
-public:
-  Image(int width, int height) : width_(width), height_(height), rgb_(3u * width * height, 255) {}
-
-  void
-  set(int x, int y, const std::array<std::uint8_t, 3>& c)
-  {
-    if (x < 0 || y < 0 || x >= width_ || y >= height_)
-      return;
-    std::copy(c.begin(), c.end(), rgb_.begin() + 3 * (static_cast<std::size_t>(y) * width_ + x));
-  }
-
-  void
-  dot(int x, int y, int radius, const std::array<std::uint8_t, 3>& c)
-  {
-    for (int dy = -radius; dy <= radius; ++dy)
-      for (int dx = -radius; dx <= radius; ++dx)
-        if (dx * dx + dy * dy <= radius * radius)
-          set(x + dx, y + dy, c);
-  }
-
-  void
-  line(double x0, double y0, double x1, double y1, int radius, const std::array<std::uint8_t, 3>& c)
-  {
-    const int steps = 1 + static_cast<int>(std::max(std::abs(x1 - x0), std::abs(y1 - y0)));
-    for (int k = 0; k <= steps; ++k) {
-      const double f = static_cast<double>(k) / steps;
-      dot(static_cast<int>(std::lround(x0 + f * (x1 - x0))), static_cast<int>(std::lround(y0 + f * (y1 - y0))),
-          radius, c);
-    }
-  }
-
-  void
-  save(const std::string& path) const
-  {
-    pcl_wgicp::io::writeRgbPng(path, width_, height_, rgb_);
-  }
-
-private:
-  int width_, height_;
-  std::vector<std::uint8_t> rgb_;
-};
 
 // ---- odometry ----------------------------------------------------------------------------------
 
@@ -275,51 +233,57 @@ writeCsv(const std::string& path, const Method& m, const pcl_wgicp::LidarSequenc
     throw pcl_wgicp::SequenceError(path + ": write error");
 }
 
+/** trajectory.png: the top view (metres, legend, start, scale bar) and, with reference poses, the
+ * translational error of every frame against the distance travelled, side by side. */
 void
 drawTrajectories(const std::string& path, const std::vector<Method>& methods, const pcl_wgicp::PoseVector* reference)
 {
-  double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
-  auto extend = [&](const pcl_wgicp::PoseVector& poses) {
-    for (const auto& T : poses) {
-      min_x = std::min(min_x, T(0, 3));
-      max_x = std::max(max_x, T(0, 3));
-      min_y = std::min(min_y, T(1, 3));
-      max_y = std::max(max_y, T(1, 3));
-    }
+  namespace plot = pcl_wgicp::io;
+  plot::XyPlot top;
+  top.setLabels("Trajectories, top view", "x (m)", "y (m)");
+  top.setEqualAspect(true, "m");
+  auto series = [](const std::string& name, const pcl_wgicp::PoseVector& poses, const plot::Colour& c, double w) {
+    plot::PlotSeries s{name, {}, {}, c, w};
+    for (const Eigen::Matrix4d& T : poses)
+      s.x.push_back(T(0, 3)), s.y.push_back(T(1, 3));
+    return s;
   };
-  for (const Method& m : methods)
-    extend(m.poses);
   if (reference)
-    extend(*reference);
-  const int size = 900, margin = 40;
-  const double span = std::max({max_x - min_x, max_y - min_y, 1.0});
-  const double scale = (size - 2 * margin) / span;
-  const double cx = 0.5 * (min_x + max_x), cy = 0.5 * (min_y + max_y);
-  auto px = [&](double x) { return 0.5 * size + (x - cx) * scale; };
-  auto py = [&](double y) { return 0.5 * size - (y - cy) * scale; }; // top view: lidar y is left/up
-  Image image(size, size);
-  // Grid every 10 m (every 100 m darker) when it is not too dense.
-  for (const double step : {10.0, 100.0}) {
-    if (step * scale < 8.0)
-      continue;
-    const std::uint8_t g = step > 50.0 ? 200 : 235;
-    for (double x = std::floor((cx - span) / step) * step; x <= cx + span; x += step)
-      for (int y = 0; y < size; ++y)
-        image.set(static_cast<int>(std::lround(px(x))), y, {g, g, g});
-    for (double y = std::floor((cy - span) / step) * step; y <= cy + span; y += step)
-      for (int x = 0; x < size; ++x)
-        image.set(x, static_cast<int>(std::lround(py(y))), {g, g, g});
+    top.addSeries(series("reference", *reference, plot::Colour{0.0, 0.0, 0.0}, 4.0));
+  for (std::size_t k = 0; k < methods.size(); ++k) {
+    top.addSeries(series(methods[k].name, methods[k].poses, plot::paletteColour(k), 2.0));
+    plot::PlotSeries end = series("", {methods[k].poses.back()}, plot::paletteColour(k), 0.0);
+    end.marker_radius = 4.5; // where each method ends: drift shows as a gap between the dots
+    top.addSeries(end);
   }
-  auto draw = [&](const pcl_wgicp::PoseVector& poses, const std::array<std::uint8_t, 3>& c, int radius) {
-    for (std::size_t i = 1; i < poses.size(); ++i)
-      image.line(px(poses[i - 1](0, 3)), py(poses[i - 1](1, 3)), px(poses[i](0, 3)), py(poses[i](1, 3)), radius, c);
-  };
-  if (reference)
-    draw(*reference, {0, 0, 0}, 2);
-  for (const Method& m : methods)
-    draw(m.poses, m.colour, 1);
-  image.dot(static_cast<int>(px(0.0)), static_cast<int>(py(0.0)), 5, {0, 160, 0});
-  image.save(path);
+  top.addMarker(0.0, 0.0, "start");
+  if (!reference) {
+    top.save(path, 760, 680);
+    return;
+  }
+  plot::XyPlot error;
+  error.setLabels("Translational error per frame", "distance travelled (m)", "relative pose error (cm)");
+  error.setIncludeZeroY(true);
+  std::vector<double> distance{0.0};
+  for (std::size_t i = 1; i < reference->size(); ++i)
+    distance.push_back(distance.back() +
+                       ((*reference)[i].topRightCorner<3, 1>() - (*reference)[i - 1].topRightCorner<3, 1>()).norm());
+  for (std::size_t k = 0; k < methods.size(); ++k) {
+    const auto rpe = pcl_wgicp::computeRelativePoseErrors(*reference, methods[k].poses);
+    plot::PlotSeries s{"", {}, {}, plot::paletteColour(k), 1.6};
+    s.marker_radius = 2.5;
+    double sum = 0.0;
+    for (std::size_t i = 0; i < rpe.translation_m.size() && i + 1 < distance.size(); ++i) {
+      s.x.push_back(distance[i + 1]);
+      s.y.push_back(100.0 * rpe.translation_m[i]);
+      sum += std::isfinite(s.y.back()) ? s.y.back() : 0.0;
+    }
+    char name[160];
+    std::snprintf(name, sizeof(name), "%s (mean %.2f cm)", methods[k].name.c_str(), sum / std::max<std::size_t>(1, s.y.size()));
+    s.name = name;
+    error.addSeries(s);
+  }
+  plot::saveFigure(path, {&top, &error}, {700, 760}, 680);
 }
 
 std::string
@@ -500,6 +464,9 @@ main(int argc, char** argv)
         failWith(out + ": cannot create folder (" + ec.message() + ")");
       for (const Method& m : methods) {
         pcl_wgicp::saveKittiPoses((fs::path(out) / (m.name + "_poses.txt")).string(), m.poses);
+        // The same poses for evo & co.: TUM format, times from times.txt (else i * 0.1 s).
+        pcl_wgicp::io::saveTumPoses((fs::path(out) / (m.name + "_poses.tum")).string(), m.poses,
+                                    pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), m.poses.size()));
         pcl_wgicp::RelativePoseErrors rpe;
         if (reference)
           rpe = pcl_wgicp::computeRelativePoseErrors(*reference, m.poses);
@@ -509,12 +476,8 @@ main(int argc, char** argv)
       drawTrajectories((fs::path(out) / "trajectory.png").string(), methods, reference.get());
       std::printf("wrote %s: ", out.c_str());
       for (const Method& m : methods)
-        std::printf("%s_poses.txt %s_frames.csv ", m.name.c_str(), m.name.c_str());
-      std::printf("trajectory.png (top view: reference black");
-      for (const Method& m : methods)
-        std::printf(", %s %s", m.name.c_str(),
-                    m.colour[2] > 150 ? "blue" : m.colour[0] > 150 ? "red" : "green");
-      std::printf(")\n");
+        std::printf("%s_poses.txt %s_poses.tum %s_frames.csv ", m.name.c_str(), m.name.c_str(), m.name.c_str());
+      std::printf("trajectory.png (top view%s)\n", reference ? " and error per frame" : "");
     }
     return 0;
   }

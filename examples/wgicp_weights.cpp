@@ -1,21 +1,24 @@
 /*
- * wgicp_weights — per-point registration weights of one cloud, as a PCD and a top-view picture.
+ * wgicp_weights — per-point registration weights of one cloud, as a PCD and a top-view
+ * picture.
  *
- *   wgicp_weights cloud.pcd|ply|bin (-model <file> | -geometric) [-voxel 0.2] [-out w.pcd] [-png w.png]
+ *   wgicp_weights cloud.pcd|ply|bin (-model <file> | -geometric) [-voxel 0.2] [-out
+ * w.pcd] [-plot w.png]
  *
  * -model    weights from the learned weight network (pcl_wgicp::PointWeightEstimation).
- * -geometric a NON-LEARNED HEURISTIC baseline: weight = planarity (l2 - l1) / l3 of the k-neighbour
- *           covariance (eigenvalues l1 <= l2 <= l3), i.e. "keep the most planar points".
+ * -geometric a NON-LEARNED HEURISTIC baseline: weight = planarity (l2 - l1) / l3 of the
+ * k-neighbour covariance (eigenvalues l1 <= l2 <= l3), i.e. "keep the most planar
+ * points".
  *
- * The PCD holds x, y, z, intensity, weight (pcl_wgicp::PointXYZIW; `pcl_viewer w.pcd` and press the
- * weight field's number key to colour by it). The PNG is a top view (x to the right, y up, one
- * scale for both axes) with the points coloured by weight on a viridis-like ramp — dark purple 0,
- * blue 0.25, teal 0.5, green 0.75, yellow 1 — drawn in increasing weight so high weights lie on top,
- * and a colour bar on the right (0 at the bottom, 1 at the top, ticks every 0.25).
- * Points whose weight is not finite (non-finite input coordinates) are left out of the picture.
+ * The PCD holds x, y, z, intensity, weight (pcl_wgicp::PointXYZIW; `pcl_viewer w.pcd`
+ * and press the weight field's number key to colour by it). The picture (.png, .svg or
+ * .pdf, by extension) is a top view (x to the right, y up, one scale for both axes,
+ * axes in metres and a scale bar) with the points coloured by weight on a viridis ramp,
+ * drawn in increasing weight so high weights lie on top, and a numbered colour bar.
+ * Points whose weight is not finite are left out of the picture.
  */
 #include <pcl_wgicp/core/covariance.h>
-#include <pcl_wgicp/io/png_writer.h>
+#include <pcl_wgicp/io/plot_scatter.h>
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/point_types.h>
 #include <pcl_wgicp/point_weight_estimation.h>
@@ -31,10 +34,8 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -45,7 +46,8 @@ using Cloud = pcl::PointCloud<pcl::PointXYZI>;
 using WeightCloud = pcl::PointCloud<pcl_wgicp::PointXYZIW>;
 using Clock = std::chrono::steady_clock;
 
-namespace {
+namespace
+{
 
 [[noreturn]] void
 failWith(const std::string& message)
@@ -58,20 +60,28 @@ failWith(const std::string& message)
 void
 printHelp(const char* program)
 {
-  std::printf("Usage: %s <cloud.pcd|ply|bin> (-model <file> | -geometric) [options]\n"
-              "Per-point registration weights in [0, 1], written as a PCD with a 'weight' field and a\n"
-              "top-view PNG (viridis-like ramp: dark purple 0, blue 0.25, teal 0.5, green 0.75,\n"
-              "yellow 1; colour bar on the right, 0 at the bottom).\n"
-              "  -model <file|name>  learned weights from this weight-network model\n"
-              "  -geometric          NOT LEARNED: heuristic weight = planarity (l2 - l1) / l3 of the\n"
-              "                      k-neighbour covariance eigenvalues (keep-the-most-planar baseline)\n"
-              "  -voxel <m>          voxel size of the downsampling, 0 = none (default 0)\n"
-              "  -k <n>              neighbours per covariance, the point included (default 20)\n"
-              "  -threads <n>        threads (default: all cores)\n"
-              "  -out <file.pcd>     weighted cloud (default weights.pcd; '' to skip)\n"
-              "  -png <file.png>     top-view picture (default weights.png; '' to skip)\n"
-              "  -h                  this help\n",
-              program);
+  std::printf(
+      "Usage: %s <cloud.pcd|ply|bin> (-model <file> | -geometric) [options]\n"
+      "Per-point registration weights in [0, 1], written as a PCD with a 'weight' "
+      "field and a\n"
+      "top-view picture (viridis ramp: dark purple 0, teal 0.5, yellow 1; axes and "
+      "scale bar\n"
+      "in metres, numbered colour bar).\n"
+      "  -model <file|name>  learned weights from this weight-network model\n"
+      "  -geometric          NOT LEARNED: heuristic weight = planarity (l2 - l1) / l3 "
+      "of the\n"
+      "                      k-neighbour covariance eigenvalues (keep-the-most-planar "
+      "baseline)\n"
+      "  -voxel <m>          voxel size of the downsampling, 0 = none (default 0)\n"
+      "  -k <n>              neighbours per covariance, the point included (default "
+      "20)\n"
+      "  -threads <n>        threads (default: all cores)\n"
+      "  -out <file.pcd>     weighted cloud (default weights.pcd; '' to skip)\n"
+      "  -plot <file>        top-view picture, .png, .svg or .pdf (default "
+      "weights.png;\n"
+      "                      '' to skip; -png is the same option)\n"
+      "  -h                  this help\n",
+      program);
 }
 
 Cloud::Ptr
@@ -81,13 +91,15 @@ downsample(const Cloud::Ptr& cloud, double voxel)
     return cloud;
   Cloud::Ptr out(new Cloud);
   pcl::VoxelGrid<pcl::PointXYZI> grid;
-  grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
+  grid.setLeafSize(
+      static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
   grid.setInputCloud(cloud);
   grid.filter(*out);
   return out;
 }
 
-/** Heuristic (not learned) weights: planarity (l2 - l1) / l3 of each k-neighbourhood, in [0, 1]. */
+/** Heuristic (not learned) weights: planarity (l2 - l1) / l3 of each k-neighbourhood,
+ * in [0, 1]. */
 WeightCloud
 geometricWeights(const Cloud& cloud, int k, int threads)
 {
@@ -98,9 +110,10 @@ geometricWeights(const Cloud& cloud, int k, int threads)
   tree.build(points);
   pcl_wgicp::core::Matrix3dVector covariances;
   std::vector<pcl_wgicp::core::NeighbourhoodEigen> eigen;
-  if (!pcl_wgicp::core::computeCovariances(tree, points, k, 1e-3, threads, covariances, &eigen))
-    throw std::runtime_error("fewer finite points (" + std::to_string(tree.size()) + ") than -k " +
-                             std::to_string(k));
+  if (!pcl_wgicp::core::computeCovariances(
+          tree, points, k, 1e-3, threads, covariances, &eigen))
+    throw std::runtime_error("fewer finite points (" + std::to_string(tree.size())
+                             + ") than -k " + std::to_string(k));
   WeightCloud out;
   out.resize(cloud.size());
   out.header = cloud.header;
@@ -122,75 +135,24 @@ geometricWeights(const Cloud& cloud, int k, int threads)
   return out;
 }
 
-/** Viridis-like ramp through five stops; w is clamped to [0, 1]. */
-std::array<std::uint8_t, 3>
-ramp(double w)
-{
-  static const double stops[5][3] = {{68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
-  const double t = std::clamp(w, 0.0, 1.0) * 4.0;
-  const int i = std::min(3, static_cast<int>(t));
-  const double f = t - i;
-  std::array<std::uint8_t, 3> c{};
-  for (int j = 0; j < 3; ++j)
-    c[j] = static_cast<std::uint8_t>(std::lround(stops[i][j] + f * (stops[i + 1][j] - stops[i][j])));
-  return c;
-}
-
-/** Top view: a map of `size` pixels square, then a colour bar. */
+/** The picture: a top view (metres, one scale for x and y, scale bar) coloured by
+ * weight, with a colour bar numbered 0 … 1. The format follows the extension (.png,
+ * .svg, .pdf). */
 void
-drawTopView(const std::string& path, const WeightCloud& cloud)
+drawTopView(const std::string& path, const WeightCloud& cloud, const std::string& title)
 {
-  const int size = 800, margin = 10, bar_gap = 20, bar_width = 24, bar_extra = 16;
-  const int width = size + bar_gap + bar_width + bar_extra, height = size;
-  std::vector<std::uint8_t> rgb(3u * width * height, 255);
-  auto set = [&](int x, int y, const std::array<std::uint8_t, 3>& c) {
-    if (x < 0 || y < 0 || x >= width || y >= height)
-      return;
-    std::copy(c.begin(), c.end(), rgb.begin() + 3 * (static_cast<std::size_t>(y) * width + x));
-  };
-
-  std::vector<std::size_t> order;
-  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const pcl_wgicp::PointXYZIW& p = cloud[i];
-    if (!std::isfinite(p.weight) || !std::isfinite(p.x) || !std::isfinite(p.y))
-      continue;
-    order.push_back(i);
-    x0 = std::min<double>(x0, p.x), x1 = std::max<double>(x1, p.x);
-    y0 = std::min<double>(y0, p.y), y1 = std::max<double>(y1, p.y);
+  std::vector<double> x, y, w;
+  x.reserve(cloud.size()), y.reserve(cloud.size()), w.reserve(cloud.size());
+  for (const pcl_wgicp::PointXYZIW& p : cloud) {
+    x.push_back(p.x);
+    y.push_back(p.y);
+    w.push_back(p.weight); // non-finite weights and points are skipped by the plot
   }
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cloud[a].weight < cloud[b].weight; });
-  const double extent = std::max({x1 - x0, y1 - y0, 1e-6});
-  const double scale = (size - 2 * margin - 1) / extent;
-  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
-  const int r = cloud.size() < 20000 ? 1 : 0;
-  for (const std::size_t i : order) {
-    const int px = static_cast<int>(std::lround(size / 2 + (cloud[i].x - cx) * scale));
-    const int py = static_cast<int>(std::lround(size / 2 - (cloud[i].y - cy) * scale));
-    const auto c = ramp(cloud[i].weight);
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx)
-        set(px + dx, py + dy, c);
-  }
-
-  // Colour bar: weight 1 at the top, 0 at the bottom; black frame and ticks at 0, 0.25, ..., 1.
-  const int bx = size + bar_gap, top = margin, bottom = height - 1 - margin;
-  const std::array<std::uint8_t, 3> black{0, 0, 0};
-  for (int y = top; y <= bottom; ++y) {
-    const auto c = ramp(static_cast<double>(bottom - y) / (bottom - top));
-    for (int x = bx; x < bx + bar_width; ++x)
-      set(x, y, c);
-    set(bx - 1, y, black);
-    set(bx + bar_width, y, black);
-  }
-  for (int x = bx - 1; x <= bx + bar_width; ++x)
-    set(x, top - 1, black), set(x, bottom + 1, black);
-  for (int q = 0; q <= 4; ++q) {
-    const int y = bottom - static_cast<int>(std::lround(q * (bottom - top) / 4.0));
-    for (int x = bx + bar_width; x < bx + bar_width + (q % 2 == 0 ? 12 : 7); ++x)
-      set(x, y, black);
-  }
-  pcl_wgicp::io::writeRgbPng(path, width, height, rgb);
+  pcl_wgicp::io::ScatterPlot plot;
+  plot.setLabels(title, "x (m)", "y (m)", "registration weight");
+  plot.setPoints(x, y, w);
+  plot.setValueRange(0.0, 1.0);
+  plot.save(path, 900, 800);
 }
 
 } // namespace
@@ -198,12 +160,14 @@ drawTopView(const std::string& path, const WeightCloud& cloud)
 int
 main(int argc, char** argv)
 {
-  if (argc < 2 || pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+  if (argc < 2 || pcl::console::find_switch(argc, argv, "-h")
+      || pcl::console::find_switch(argc, argv, "--help")) {
     printHelp(argv[0]);
     return argc < 2 ? 1 : 0;
   }
   try {
-    std::string model, out = "weights.pcd", png = "weights.png";
+    std::string model, out = "weights.pcd", picture = "weights.png";
+    pcl::console::parse_argument(argc, argv, "-plot", picture);
     double voxel = 0.0;
     int k = 20, threads = 0;
     const bool use_model = pcl::console::find_argument(argc, argv, "-model") >= 0;
@@ -213,7 +177,7 @@ main(int argc, char** argv)
     pcl::console::parse_argument(argc, argv, "-k", k);
     pcl::console::parse_argument(argc, argv, "-threads", threads);
     pcl::console::parse_argument(argc, argv, "-out", out);
-    pcl::console::parse_argument(argc, argv, "-png", png);
+    pcl::console::parse_argument(argc, argv, "-png", picture);
     if (use_model == geometric)
       failWith("give exactly one of -model <file> and -geometric (see -h)");
     if (use_model && (model.empty() || model[0] == '-'))
@@ -227,7 +191,8 @@ main(int argc, char** argv)
     if (threads == 0)
       threads = omp_get_max_threads();
     omp_set_num_threads(threads);
-    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); // our errors are one line, PCL's are not
+    pcl::console::setVerbosityLevel(
+        pcl::console::L_ALWAYS); // our errors are one line, PCL's are not
 
     const Cloud::Ptr full = pcl_wgicp::loadCloud(argv[1]);
     const auto t0 = Clock::now();
@@ -236,23 +201,25 @@ main(int argc, char** argv)
     for (const pcl::PointXYZI& p : *cloud)
       finite += p.getVector3fMap().allFinite() ? 1 : 0;
     if (finite < static_cast<std::size_t>(k))
-      failWith(std::string(argv[1]) + ": " + std::to_string(finite) + " finite points" +
-               (voxel > 0.0 ? " after downsampling" : "") + ", fewer than -k " + std::to_string(k));
+      failWith(std::string(argv[1]) + ": " + std::to_string(finite) + " finite points"
+               + (voxel > 0.0 ? " after downsampling" : "") + ", fewer than -k "
+               + std::to_string(k));
 
     WeightCloud weights;
     if (use_model) {
       pcl_wgicp::PointWeightEstimation<pcl::PointXYZI, pcl_wgicp::PointXYZIW> estimator;
-      estimator.setModel(model); // throws core::ModelError (one line) for a missing or bad model
+      estimator.setModel(
+          model); // throws core::ModelError (one line) for a missing or bad model
       estimator.setKSearch(k);
       estimator.setNumberOfThreads(static_cast<unsigned int>(threads));
       estimator.setInputCloud(cloud);
       estimator.compute(weights);
       if (weights.size() != cloud->size())
         failWith(model + ": the weight network produced no weights for this cloud");
-    }
-    else
+    } else
       weights = geometricWeights(*cloud, k, threads);
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    const double ms
+        = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 
     std::vector<float> w;
     w.reserve(weights.size());
@@ -266,26 +233,38 @@ main(int argc, char** argv)
       const std::size_t m = w.size() / 2;
       return w.size() % 2 ? double(w[m]) : 0.5 * (double(w[m - 1]) + double(w[m]));
     };
-    std::printf("input %s: %zu points (%zu after voxel %.2f m)\n", argv[1], full->size(), cloud->size(), voxel);
+    std::printf("input %s: %zu points (%zu after voxel %.2f m)\n",
+                argv[1],
+                full->size(),
+                cloud->size(),
+                voxel);
     std::printf("weights: %s, k = %d\n",
                 use_model ? ("learned, model " + model).c_str()
                           : "GEOMETRIC HEURISTIC (planarity, not learned)",
                 k);
-    std::printf("weight min %.4f, median %.4f, max %.4f over %zu points\n", w.empty() ? std::nan("") : w.front(),
-                median(), w.empty() ? std::nan("") : w.back(), w.size());
+    std::printf("weight min %.4f, median %.4f, max %.4f over %zu points\n",
+                w.empty() ? std::nan("") : w.front(),
+                median(),
+                w.empty() ? std::nan("") : w.back(),
+                w.size());
     std::printf("time: %.1f ms (downsampling + weights)\n", ms);
     if (!out.empty()) {
       if (pcl::io::savePCDFileBinary(out, weights) < 0)
         failWith(out + ": cannot write");
       std::printf("wrote %s (x y z intensity weight)\n", out.c_str());
     }
-    if (!png.empty()) {
-      drawTopView(png, weights);
-      std::printf("wrote %s (top view, colour = weight, bar: 0 bottom, 1 top)\n", png.c_str());
+    if (!picture.empty()) {
+      const std::string name = std::filesystem::path(argv[1]).filename().string();
+      drawTopView(
+          picture,
+          weights,
+          (use_model ? "Learned weights, " : "Planarity heuristic (not learned), ")
+              + name);
+      std::printf("wrote %s (top view, colour = weight, colour bar 0 to 1)\n",
+                  picture.c_str());
     }
     return 0;
-  }
-  catch (const std::exception& e) {
+  } catch (const std::exception& e) {
     failWith(e.what());
   }
 }

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages pcl_wgicp builds with (skips what is present).
 set -euo pipefail
-packages=(build-essential cmake libpcl-dev libeigen3-dev libflann-dev libnanoflann-dev
-          libgtest-dev libbenchmark-dev)
+# pkg-config + libcairo2-dev: the pictures (Cairo, found through pkg-config); fonts-dejavu-core:
+# their text; dpkg-dev: dpkg-shlibdeps, which CPack uses for the .deb's dependencies.
+packages=(build-essential cmake pkg-config dpkg-dev libpcl-dev libeigen3-dev libflann-dev
+          libnanoflann-dev libcairo2-dev fonts-dejavu-core libgtest-dev libbenchmark-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -129,7 +129,7 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   EXPECT_FLOAT_EQ(weights[kGridPoints].z, 1.0f);
   EXPECT_FLOAT_EQ(weights[kGridPoints].intensity, 2.0f);
 
-  // The PNG: signature, then an IHDR chunk of 13 bytes with a sane size, 8-bit RGB.
+  // The PNG: signature, then an IHDR chunk of 13 bytes: 900 x 800, 8-bit RGB, a drawn picture.
   std::ifstream in(dir / "w.png", std::ios::binary);
   const std::vector<unsigned char> png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ASSERT_GE(png.size(), 33u);
@@ -137,16 +137,29 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   EXPECT_TRUE(std::equal(signature.begin(), signature.end(), png.begin()));
   EXPECT_EQ(readBE(png, 8), 13u);
   EXPECT_EQ(std::string(png.begin() + 12, png.begin() + 16), "IHDR");
-  const std::uint32_t width = readBE(png, 16), height = readBE(png, 20);
-  EXPECT_GE(width, 100u);
-  EXPECT_LE(width, 4000u);
-  EXPECT_GE(height, 100u);
-  EXPECT_LE(height, 4000u);
-  EXPECT_EQ(png[24], 8);  // bit depth
-  EXPECT_EQ(png[25], 2);  // RGB
-  // Stored deflate: the file holds every pixel byte plus one filter byte a row.
-  EXPECT_GE(png.size(), static_cast<std::size_t>(3 * width + 1) * height);
+  EXPECT_EQ(readBE(png, 16), 900u);
+  EXPECT_EQ(readBE(png, 20), 800u);
+  EXPECT_EQ(png[24], 8); // bit depth
+  EXPECT_EQ(png[25], 2); // RGB
+  // Points, axes, numbers and the colour bar: far more than a blank picture compresses to (~4 kB).
+  EXPECT_GT(png.size(), 20000u);
   EXPECT_EQ(std::string(png.end() - 8, png.end() - 4), "IEND");
+
+  // -plot with .svg: the same picture as vector graphics.
+  const ProgramRun svg = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-out", "", "-plot",
+                                     dir / "w.svg"});
+  ASSERT_EQ(svg.status, 0) << svg.output;
+  std::ifstream svg_in(dir / "w.svg");
+  const std::string text((std::istreambuf_iterator<char>(svg_in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text.rfind("<?xml", 0), 0u);
+  EXPECT_NE(text.find("width=\"900pt\" height=\"800pt\""), std::string::npos);
+
+  // An unknown picture format is a one-line error naming the file.
+  const ProgramRun bad = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-out", "", "-plot",
+                                     dir / "w.gif"});
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_TRUE(isOneLine(bad.output)) << bad.output;
+  EXPECT_NE(bad.output.find("w.gif"), std::string::npos) << bad.output;
 }
 
 TEST (ExampleWeights, MissingModelIsOneLineError)

@@ -2,9 +2,9 @@
  * Where weight-network model files are found.
  *
  * A model named by the caller wins; else the folder in the environment variable
- * PCL_WGICP_MODEL_DIR; else the compiled-in folders: the installed models
- * (<prefix>/share/pcl_wgicp/models) and the source tree's models/ folder, so
- * programs run from a build folder find the shipped models too.
+ * PCL_WGICP_MODEL_DIR; else share/pcl_wgicp/models beside the loaded library (a
+ * moved install, an extracted package); else the install folder and the source
+ * tree's models/ folder, so programs run from a build folder find them too.
  */
 #pragma once
 
@@ -18,7 +18,7 @@ namespace pcl_wgicp
 constexpr const char* kDefaultModelFileName = "wgicp_default.wgnn";
 
 /** \brief The folders searched for a model name, in order: $PCL_WGICP_MODEL_DIR
- * (when set and not empty), the install folder, the source tree's models/. */
+ * (set, not empty), the library's own (if not the install folder), the install folder, models/. */
 std::vector<std::string> modelSearchDirectories();
 
 /** \brief The path of a model file.

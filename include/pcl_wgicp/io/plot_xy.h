@@ -1,0 +1,118 @@
+/*
+ * pcl_wgicp — an XY plot: lines, markers and error bars with axes labelled in units,
+ * round ticks, a grid and a legend; an equal-aspect mode with a scale bar for
+ * trajectories seen from above.
+ *
+ *   pcl_wgicp::io::XyPlot plot;
+ *   plot.setLabels("Trajectories", "x (m)", "y (m)");
+ *   plot.setEqualAspect(true, "m");
+ *   plot.addSeries({"reference", xs, ys});
+ *   plot.addMarker(0.0, 0.0, "start");
+ *   plot.save("trajectory.png", 700, 640);   // or .svg / .pdf
+ *
+ * Non-finite values are skipped (a line is broken there).
+ */
+#pragma once
+
+#include <pcl_wgicp/io/plot_figure.h>
+
+#include <string>
+#include <vector>
+
+namespace pcl_wgicp
+{
+namespace io
+{
+
+/** \brief One data series of an XyPlot. */
+struct PlotSeries {
+  std::string name;               ///< legend entry (empty: not in the legend)
+  std::vector<double> x;          ///< abscissae
+  std::vector<double> y;          ///< ordinates, as many as x
+  Colour colour{ 0.0, 0.0, 0.0 }; ///< line and marker colour
+  double line_width = 2.0;        ///< 0 = no line
+  double marker_radius = 0.0;     ///< 0 = no markers
+  bool dashed = false;            ///< dashed line
+  std::vector<double>
+      y_low; ///< optional error bars: lower ends (empty or as many as y)
+  std::vector<double>
+      y_high; ///< optional error bars: upper ends (empty or as many as y)
+};
+
+/** \brief Where the legend goes; BEST picks the corner covering the fewest data points.
+ */
+enum class LegendPlace { BEST, TOP_LEFT, TOP_RIGHT, BOTTOM_LEFT, BOTTOM_RIGHT, NONE };
+
+/** \brief An XY plot panel. */
+class XyPlot : public Panel
+{
+public:
+  /** \brief Title above the panel and the axis labels (with units, e.g. "x (m)"). */
+  void setLabels(const std::string& title,
+                 const std::string& x_label,
+                 const std::string& y_label);
+
+  /** \brief One unit on x is as long as on y (top views); with a non-empty unit a scale
+   * bar labelled with it is drawn at the bottom right. Default off. */
+  void setEqualAspect(bool equal, const std::string& scale_unit = "");
+
+  /** \brief Always show y = 0 (error plots). Default off. */
+  void setIncludeZeroY(bool include)
+  {
+    include_zero_y_ = include;
+  }
+
+  /** \brief Fix the x range instead of fitting the data (lo < hi). */
+  void setXRange(double lo, double hi);
+
+  /** \brief Legend placement (default BEST). */
+  void setLegendPlace(LegendPlace place)
+  {
+    legend_place_ = place;
+  }
+
+  /** \brief Add a series; x and y must have the same length (else PlotError). */
+  void addSeries(const PlotSeries& series);
+
+  /** \brief A horizontal line across the plot at y, with a legend entry when name is
+   * set. */
+  void addReferenceLine(double y,
+                        const std::string& name,
+                        const Colour& colour,
+                        bool dashed = true);
+
+  /** \brief A ringed marker with a label next to it (e.g. the start of a trajectory).
+   */
+  void addMarker(double x,
+                 double y,
+                 const std::string& label,
+                 const Colour& colour = Colour{ 0.0, 0.62, 0.2 });
+
+  /** \brief Draw into a rectangle of a canvas (see saveFigure). */
+  void
+  draw(Canvas& canvas, double x, double y, double width, double height) const override;
+
+private:
+  struct Reference {
+    double y;
+    std::string name;
+    Colour colour;
+    bool dashed;
+  };
+  struct Marker {
+    double x, y;
+    std::string label;
+    Colour colour;
+  };
+
+  std::string title_, x_label_, y_label_, scale_unit_;
+  bool equal_aspect_ = false, include_zero_y_ = false, fixed_x_ = false;
+  double x_lo_ = 0.0, x_hi_ = 1.0;
+  LegendPlace legend_place_ = LegendPlace::BEST;
+  std::vector<PlotSeries> series_;
+  std::vector<Reference> references_;
+  std::vector<Marker> markers_;
+};
+
+} // namespace io
+} // namespace pcl_wgicp

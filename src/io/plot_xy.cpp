@@ -1,0 +1,244 @@
+#include <pcl_wgicp/io/plot_axes.h>
+#include <pcl_wgicp/io/plot_xy.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace pcl_wgicp
+{
+namespace io
+{
+
+namespace
+{
+
+const Colour kBlack{ 0.0, 0.0, 0.0 };
+const Colour kWhite{ 1.0, 1.0, 1.0 };
+
+struct LegendEntry {
+  std::string name;
+  Colour colour;
+  double line_width;
+  double marker_radius;
+  bool dashed;
+};
+
+} // namespace
+
+void
+XyPlot::setLabels(const std::string& title,
+                  const std::string& x_label,
+                  const std::string& y_label)
+{
+  title_ = title;
+  x_label_ = x_label;
+  y_label_ = y_label;
+}
+
+void
+XyPlot::setEqualAspect(bool equal, const std::string& scale_unit)
+{
+  equal_aspect_ = equal;
+  scale_unit_ = scale_unit;
+}
+
+void
+XyPlot::setXRange(double lo, double hi)
+{
+  if (!(std::isfinite(lo) && std::isfinite(hi) && lo < hi))
+    throw PlotError("XyPlot::setXRange: need finite lo < hi");
+  fixed_x_ = true;
+  x_lo_ = lo;
+  x_hi_ = hi;
+}
+
+void
+XyPlot::addSeries(const PlotSeries& series)
+{
+  if (series.x.size() != series.y.size())
+    throw PlotError("XyPlot::addSeries: '" + series.name + "' has "
+                    + std::to_string(series.x.size()) + " x but "
+                    + std::to_string(series.y.size()) + " y values");
+  if ((!series.y_low.empty() && series.y_low.size() != series.y.size())
+      || (!series.y_high.empty() && series.y_high.size() != series.y.size()))
+    throw PlotError("XyPlot::addSeries: '" + series.name
+                    + "' error bars do not match its values");
+  series_.push_back(series);
+}
+
+void
+XyPlot::addReferenceLine(double y,
+                         const std::string& name,
+                         const Colour& colour,
+                         bool dashed)
+{
+  references_.push_back({ y, name, colour, dashed });
+}
+
+void
+XyPlot::addMarker(double x, double y, const std::string& label, const Colour& colour)
+{
+  markers_.push_back({ x, y, label, colour });
+}
+
+void
+XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) const
+{
+  PlotAxes axes(x, y, width, height);
+  Interval xr, yr;
+  for (const PlotSeries& s : series_)
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]))
+        continue;
+      if (fixed_x_ && (s.x[i] < x_lo_ || s.x[i] > x_hi_))
+        continue;
+      xr.add(s.x[i]);
+      yr.add(s.y[i]);
+      if (!s.y_low.empty())
+        yr.add(s.y_low[i]);
+      if (!s.y_high.empty())
+        yr.add(s.y_high[i]);
+    }
+  for (const Reference& r : references_)
+    yr.add(r.y);
+  for (const Marker& m : markers_)
+    xr.add(m.x), yr.add(m.y);
+  if (include_zero_y_)
+    yr.add(0.0);
+  if (fixed_x_)
+    xr.lo = x_lo_, xr.hi = x_hi_;
+  axes.setRanges(xr, yr, equal_aspect_, fixed_x_ ? 0.0 : 0.04);
+  if (include_zero_y_ && !equal_aspect_ && yr.lo >= 0.0) {
+    Interval shown = axes.yRange();
+    shown.lo = 0.0;
+    Interval xs = axes.xRange();
+    axes.setRanges(xs, shown, false, 0.0);
+  }
+
+  axes.drawGrid(canvas);
+  canvas.clip(axes.left(), axes.top(), axes.width(), axes.height());
+  for (const Reference& r : references_)
+    canvas.line(axes.left(),
+                axes.py(r.y),
+                axes.left() + axes.width(),
+                axes.py(r.y),
+                r.colour,
+                1.5,
+                r.dashed);
+  for (const PlotSeries& s : series_) {
+    if (!s.y_low.empty() && !s.y_high.empty())
+      for (std::size_t i = 0; i < s.x.size(); ++i) {
+        const double px = axes.px(s.x[i]);
+        canvas.line(px, axes.py(s.y_low[i]), px, axes.py(s.y_high[i]), s.colour, 1.3);
+        canvas.line(px - 4.0,
+                    axes.py(s.y_low[i]),
+                    px + 4.0,
+                    axes.py(s.y_low[i]),
+                    s.colour,
+                    1.3);
+        canvas.line(px - 4.0,
+                    axes.py(s.y_high[i]),
+                    px + 4.0,
+                    axes.py(s.y_high[i]),
+                    s.colour,
+                    1.3);
+      }
+    if (s.line_width > 0.0) {
+      std::vector<std::pair<double, double>> points(s.x.size());
+      for (std::size_t i = 0; i < s.x.size(); ++i)
+        points[i] = { axes.px(s.x[i]), axes.py(s.y[i]) };
+      canvas.polyline(points, s.colour, s.line_width, s.dashed);
+    }
+    if (s.marker_radius > 0.0)
+      for (std::size_t i = 0; i < s.x.size(); ++i)
+        canvas.circle(
+            axes.px(s.x[i]), axes.py(s.y[i]), s.marker_radius, s.colour, kWhite, 0.8);
+  }
+  for (const Marker& m : markers_) {
+    canvas.circle(axes.px(m.x), axes.py(m.y), 6.5, m.colour, kBlack, 1.5);
+    canvas.text(axes.px(m.x) + 10.0,
+                axes.py(m.y) - 10.0,
+                m.label,
+                axes.fonts.tick,
+                TextAlign::LEFT,
+                true,
+                kBlack);
+  }
+  if (!scale_unit_.empty() && equal_aspect_)
+    axes.drawScaleBar(canvas, scale_unit_);
+  canvas.resetClip();
+
+  // Legend.
+  std::vector<LegendEntry> entries;
+  for (const PlotSeries& s : series_)
+    if (!s.name.empty())
+      entries.push_back({ s.name, s.colour, s.line_width, s.marker_radius, s.dashed });
+  for (const Reference& r : references_)
+    if (!r.name.empty())
+      entries.push_back({ r.name, r.colour, 1.5, 0.0, r.dashed });
+  if (!entries.empty() && legend_place_ != LegendPlace::NONE) {
+    const double font = axes.fonts.tick, row = font + 7.0, swatch = 30.0;
+    double text_w = 0.0;
+    for (const LegendEntry& e : entries)
+      text_w = std::max(text_w, canvas.textWidth(e.name, font));
+    const double box_w = swatch + 18.0 + text_w, box_h = row * entries.size() + 8.0;
+    const double inset = 8.0;
+    const std::array<LegendPlace, 4> corners{ LegendPlace::TOP_LEFT,
+                                              LegendPlace::TOP_RIGHT,
+                                              LegendPlace::BOTTOM_LEFT,
+                                              LegendPlace::BOTTOM_RIGHT };
+    auto origin = [&](LegendPlace p) {
+      const bool right = p == LegendPlace::TOP_RIGHT || p == LegendPlace::BOTTOM_RIGHT;
+      const bool bottom
+          = p == LegendPlace::BOTTOM_LEFT || p == LegendPlace::BOTTOM_RIGHT;
+      return std::make_pair(
+          right ? axes.left() + axes.width() - inset - box_w : axes.left() + inset,
+          bottom ? axes.top() + axes.height() - inset - box_h : axes.top() + inset);
+    };
+    LegendPlace place = legend_place_;
+    if (place == LegendPlace::BEST) {
+      // The corner with the fewest data points under the box; the scale bar owns bottom
+      // right.
+      std::size_t fewest = std::numeric_limits<std::size_t>::max();
+      for (const LegendPlace p : corners) {
+        if (p == LegendPlace::BOTTOM_RIGHT && !scale_unit_.empty() && equal_aspect_)
+          continue;
+        const auto o = origin(p);
+        std::size_t covered = 0;
+        for (const PlotSeries& s : series_)
+          for (std::size_t i = 0; i < s.x.size(); ++i) {
+            const double px = axes.px(s.x[i]), py = axes.py(s.y[i]);
+            covered += px >= o.first && px <= o.first + box_w && py >= o.second
+                       && py <= o.second + box_h;
+          }
+        if (covered < fewest)
+          fewest = covered, place = p;
+      }
+    }
+    const auto o = origin(place);
+    canvas.fillRectangle(o.first, o.second, box_w, box_h, kWhite, 0.88);
+    canvas.strokeRectangle(
+        o.first, o.second, box_w, box_h, Colour{ 0.6, 0.6, 0.6 }, 1.0);
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+      const LegendEntry& e = entries[i];
+      const double cy = o.second + 4.0 + row * (i + 0.5), x0 = o.first + 8.0;
+      if (e.line_width > 0.0)
+        canvas.line(
+            x0, cy, x0 + swatch, cy, e.colour, std::max(2.0, e.line_width), e.dashed);
+      if (e.marker_radius > 0.0)
+        canvas.circle(x0 + 0.5 * swatch,
+                      cy,
+                      std::max(3.0, e.marker_radius),
+                      e.colour,
+                      kWhite,
+                      0.8);
+      canvas.text(x0 + swatch + 8.0, cy, e.name, font, TextAlign::LEFT, false, kBlack);
+    }
+  }
+  axes.drawFrame(canvas, title_, x_label_, y_label_);
+}
+
+} // namespace io
+} // namespace pcl_wgicp
