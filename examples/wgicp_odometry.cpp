@@ -273,13 +273,15 @@ drawTrajectories(const std::string& path, const std::vector<Method>& methods, co
     plot::PlotSeries s{"", {}, {}, plot::paletteColour(k), 1.6};
     s.marker_radius = 2.5;
     double sum = 0.0;
+    std::size_t finite = 0;
     for (std::size_t i = 0; i < rpe.translation_m.size() && i + 1 < distance.size(); ++i) {
       s.x.push_back(distance[i + 1]);
       s.y.push_back(100.0 * rpe.translation_m[i]);
-      sum += std::isfinite(s.y.back()) ? s.y.back() : 0.0;
+      if (std::isfinite(s.y.back()))
+        sum += s.y.back(), ++finite;
     }
     char name[160];
-    std::snprintf(name, sizeof(name), "%s (mean %.2f cm)", methods[k].name.c_str(), sum / std::max<std::size_t>(1, s.y.size()));
+    std::snprintf(name, sizeof(name), "%s (mean %.2f cm)", methods[k].name.c_str(), sum / std::max<std::size_t>(1, finite));
     s.name = name;
     error.addSeries(s);
   }

@@ -152,7 +152,16 @@ drawTopView(const std::string& path, const WeightCloud& cloud, const std::string
   plot.setLabels(title, "x (m)", "y (m)", "registration weight");
   plot.setPoints(x, y, w);
   plot.setValueRange(0.0, 1.0);
-  plot.save(path, 900, 800);
+  // 900 wide; as tall as the cloud's footprint needs (one scale for x and y), 400 to 1100.
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(w[i])) {
+      x0 = std::min(x0, x[i]), x1 = std::max(x1, x[i]);
+      y0 = std::min(y0, y[i]), y1 = std::max(y1, y[i]);
+    }
+  const double aspect = x1 > x0 && y1 > y0 ? (y1 - y0) / (x1 - x0) : 1.0;
+  const int map_width = 900 - 70 - 96; // the axes' left margin and the colour bar
+  plot.save(path, 900, static_cast<int>(std::clamp(map_width * aspect, 316.0, 1016.0)) + 84);
 }
 
 } // namespace

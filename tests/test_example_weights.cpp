@@ -129,7 +129,7 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   EXPECT_FLOAT_EQ(weights[kGridPoints].z, 1.0f);
   EXPECT_FLOAT_EQ(weights[kGridPoints].intensity, 2.0f);
 
-  // The PNG: signature, then an IHDR chunk of 13 bytes: 900 x 800, 8-bit RGB, a drawn picture.
+  // The PNG: signature, then an IHDR chunk of 13 bytes: 900 wide, 400..1100 tall, 8-bit RGB.
   std::ifstream in(dir / "w.png", std::ios::binary);
   const std::vector<unsigned char> png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ASSERT_GE(png.size(), 33u);
@@ -138,7 +138,8 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   EXPECT_EQ(readBE(png, 8), 13u);
   EXPECT_EQ(std::string(png.begin() + 12, png.begin() + 16), "IHDR");
   EXPECT_EQ(readBE(png, 16), 900u);
-  EXPECT_EQ(readBE(png, 20), 800u);
+  EXPECT_GE(readBE(png, 20), 400u);
+  EXPECT_LE(readBE(png, 20), 1100u);
   EXPECT_EQ(png[24], 8); // bit depth
   EXPECT_EQ(png[25], 2); // RGB
   // Points, axes, numbers and the colour bar: far more than a blank picture compresses to (~4 kB).
@@ -152,7 +153,7 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   std::ifstream svg_in(dir / "w.svg");
   const std::string text((std::istreambuf_iterator<char>(svg_in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(text.rfind("<?xml", 0), 0u);
-  EXPECT_NE(text.find("width=\"900pt\" height=\"800pt\""), std::string::npos);
+  EXPECT_NE(text.find("width=\"900pt\" height=\""), std::string::npos);
 
   // An unknown picture format is a one-line error naming the file.
   const ProgramRun bad = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-out", "", "-plot",

@@ -206,7 +206,7 @@ TEST(PlotTicks, RoundNumbers)
     EXPECT_DOUBLE_EQ(a.values[i], 20.0 * i);
   EXPECT_EQ(a.decimals, 0);
 
-  const AxisTicks b = computeTicks(-0.33, 0.41, 5); // step 0.2: -0.2, 0, 0.2, 0.4
+  const AxisTicks b = computeTicks(-0.33, 0.41, 4); // step 0.2: -0.2, 0, 0.2, 0.4
   EXPECT_DOUBLE_EQ(b.step, 0.2);
   ASSERT_EQ(b.values.size(), 4u);
   EXPECT_NEAR(b.values[0], -0.2, 1e-12);

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 namespace fs = std::filesystem;
@@ -113,7 +114,8 @@ TEST(PoseFormats, TumConventions)
             "# evo file\n\n0 1 2 3 0 0 0 2\n  # indented comment\n1.5 0 0 0 0 0 1 0\n");
   const StampedPoses read = loadTumPoses(file.string());
   ASSERT_EQ(read.poses.size(), 2u);
-  EXPECT_TRUE(read.poses[0].topLeftCorner<3, 3>().isIdentity(1e-12));
+  const Eigen::Matrix3d R0 = read.poses[0].topLeftCorner<3, 3>();
+  EXPECT_TRUE(R0.isIdentity(1e-12));
   EXPECT_NEAR(read.poses[1](0, 0), -1.0, 1e-12); // 180° about z
   EXPECT_DOUBLE_EQ(read.timestamps[1], 1.5);
   fs::remove(file);

@@ -12,16 +12,16 @@ namespace io
 namespace
 {
 
-/** 1, 2 or 5 times a power of ten, the nearest at or above raw. */
+/** 1, 2 or 5 times a power of ten, the nearest to raw (on a log scale, roughly). */
 double
-roundStepAbove(double raw)
+roundStep(double raw)
 {
   const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
   const double normalised = raw / magnitude;
-  const double m = normalised <= 1.0   ? 1.0
-                   : normalised <= 2.0 ? 2.0
-                   : normalised <= 5.0 ? 5.0
-                                       : 10.0;
+  const double m = normalised < 1.5   ? 1.0
+                   : normalised < 3.0 ? 2.0
+                   : normalised < 7.0 ? 5.0
+                                      : 10.0;
   return m * magnitude;
 }
 
@@ -36,7 +36,7 @@ computeTicks(double lo, double hi, int target)
   const double span = hi - lo;
   if (!std::isfinite(span) || !(span > 0.0))
     return ticks;
-  ticks.step = roundStepAbove(span / std::max(target, 1));
+  ticks.step = roundStep(span / std::max(target, 1));
   // Tolerances of a millionth of a step absorb the rounding of lo/step and of k*step.
   const double first = std::ceil(lo / ticks.step - 1e-6);
   const double last = std::floor(hi / ticks.step + 1e-6);

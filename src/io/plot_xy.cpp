@@ -157,7 +157,7 @@ XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) co
             axes.px(s.x[i]), axes.py(s.y[i]), s.marker_radius, s.colour, kWhite, 0.8);
   }
   for (const Marker& m : markers_) {
-    canvas.circle(axes.px(m.x), axes.py(m.y), 6.5, m.colour, kBlack, 1.5);
+    canvas.circle(axes.px(m.x), axes.py(m.y), 7.0, m.colour, kBlack, 2.5);
     canvas.text(axes.px(m.x) + 10.0,
                 axes.py(m.y) - 10.0,
                 m.label,
@@ -207,12 +207,30 @@ XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) co
           continue;
         const auto o = origin(p);
         std::size_t covered = 0;
+        const auto inside = [&](double px, double py) {
+          return px >= o.first && px <= o.first + box_w && py >= o.second
+                 && py <= o.second + box_h;
+        };
         for (const PlotSeries& s : series_)
           for (std::size_t i = 0; i < s.x.size(); ++i) {
             const double px = axes.px(s.x[i]), py = axes.py(s.y[i]);
-            covered += px >= o.first && px <= o.first + box_w && py >= o.second
-                       && py <= o.second + box_h;
+            covered += inside(px, py) ? 4 : 0;
+            // Lines count too: sample each segment every few pixels.
+            if (i == 0 || s.line_width <= 0.0)
+              continue;
+            const double qx = axes.px(s.x[i - 1]), qy = axes.py(s.y[i - 1]);
+            const double length = std::hypot(px - qx, py - qy);
+            if (!std::isfinite(length))
+              continue;
+            const int samples = std::min(2000, static_cast<int>(length / 4.0));
+            for (int k = 1; k < samples; ++k) {
+              const double f = static_cast<double>(k) / samples;
+              covered += inside(qx + f * (px - qx), qy + f * (py - qy)) ? 1 : 0;
+            }
           }
+        for (const Reference& r : references_)
+          covered += (axes.py(r.y) >= o.second && axes.py(r.y) <= o.second + box_h) ? 50
+                                                                                    : 0;
         if (covered < fewest)
           fewest = covered, place = p;
       }

@@ -17,6 +17,7 @@
 #include <pcl_wgicp/io/plot_figure.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace pcl_wgicp
@@ -26,13 +27,24 @@ namespace io
 
 /** \brief One data series of an XyPlot. */
 struct PlotSeries {
-  std::string name;               ///< legend entry (empty: not in the legend)
-  std::vector<double> x;          ///< abscissae
-  std::vector<double> y;          ///< ordinates, as many as x
-  Colour colour{ 0.0, 0.0, 0.0 }; ///< line and marker colour
-  double line_width = 2.0;        ///< 0 = no line
-  double marker_radius = 0.0;     ///< 0 = no markers
-  bool dashed = false;            ///< dashed line
+  /** \brief A series with its name, data, colour and line width. */
+  PlotSeries(std::string name = "",
+             std::vector<double> x = {},
+             std::vector<double> y = {},
+             const Colour& colour = Colour{},
+             double line_width = 2.0)
+      : name(std::move(name)), x(std::move(x)), y(std::move(y)), colour(colour),
+        line_width(line_width)
+  {
+  }
+
+  std::string name;           ///< legend entry (empty: not in the legend)
+  std::vector<double> x;      ///< abscissae
+  std::vector<double> y;      ///< ordinates, as many as x
+  Colour colour;              ///< line and marker colour
+  double line_width;          ///< 0 = no line
+  double marker_radius = 0.0; ///< 0 = no markers
+  bool dashed = false;        ///< dashed line
   std::vector<double>
       y_low; ///< optional error bars: lower ends (empty or as many as y)
   std::vector<double>
@@ -86,7 +98,7 @@ public:
   void addMarker(double x,
                  double y,
                  const std::string& label,
-                 const Colour& colour = Colour{ 0.0, 0.62, 0.2 });
+                 const Colour& colour = Colour{ 1.0, 1.0, 1.0 });
 
   /** \brief Draw into a rectangle of a canvas (see saveFigure). */
   void
