@@ -78,6 +78,9 @@ if(PCL_WGICP_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
+# `cmake --install` and cpack install what is built (scripts/package.sh builds the library and
+# the programs first) instead of building every test and benchmark.
+set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 # ---- install + export: find_package(pcl_wgicp 0.2) -> pcl_wgicp::pcl_wgicp, pkg-config pcl_wgicp.
 # Components: "runtime" (library, programs, models, docs) and "dev" (headers, CMake, pkg-config).
 set(PCL_WGICP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pcl_wgicp)

@@ -19,7 +19,6 @@ set(CPACK_DEBIAN_PACKAGE_HOMEPAGE "https://pointclouds.org")
 
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME "pcl-wgicp")
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "libgomp1")
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_RECOMMENDS "fonts-dejavu-core")
 set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "Weighted, differentiable Generalized-ICP for PCL
  A drop-in replacement for pcl::GeneralizedIterativeClosestPoint with per-point

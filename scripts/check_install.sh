@@ -72,7 +72,7 @@ for d in "$deb" "$dev"; do
   dpkg-deb --field "$d" Package Version Depends
   dpkg-deb --contents "$d" | awk '{print "   " $6}' | grep -v '/$' | head -40
 done
-dpkg-deb --field "$deb" Depends | grep -q 'libpcl-registration1.13' || fail "no PCL dependency in $deb"
+dpkg-deb --field "$deb" Depends | grep -q 'libpcl-common1.13' || fail "no PCL dependency in $deb"
 dpkg-deb --field "$deb" Depends | grep -q 'libgomp1' || fail "no libgomp1 dependency in $deb"
 dpkg-deb --field "$dev" Depends | grep -q 'libnanoflann-dev' || fail "no nanoflann dependency in $dev"
 root="$work/root"

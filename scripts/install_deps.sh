@@ -2,8 +2,8 @@
 # Installs the Debian 12 packages pcl_wgicp builds with (skips what is present).
 set -euo pipefail
 # pkg-config + libcairo2-dev: the pictures (Cairo, found through pkg-config); fonts-dejavu-core:
-# their text; dpkg-dev: dpkg-shlibdeps, which CPack uses for the .deb's dependencies.
-packages=(build-essential cmake pkg-config dpkg-dev libpcl-dev libeigen3-dev libflann-dev
+# their text; dpkg-dev + file: dpkg-shlibdeps and the binary check CPack uses for the .deb.
+packages=(build-essential cmake pkg-config dpkg-dev file libpcl-dev libeigen3-dev libflann-dev
           libnanoflann-dev libcairo2-dev fonts-dejavu-core libgtest-dev libbenchmark-dev)
 missing=()
 for p in "${packages[@]}"; do
