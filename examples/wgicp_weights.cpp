@@ -34,6 +34,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -195,6 +196,12 @@ main(int argc, char** argv)
       failWith("-voxel must be in [0, 10] m");
     if (k < 3 || k > 1000 || threads < 0)
       failWith("-k must be in 3..1000, -threads >= 0");
+    if (!picture.empty()) { // fail before the work, not after it
+      std::string ext = std::filesystem::path(picture).extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (ext != ".png" && ext != ".svg" && ext != ".pdf")
+        failWith(picture + ": unknown picture format '" + ext + "' (use .png, .svg or .pdf)");
+    }
     if (argv[1][0] == '-')
       failWith("the first argument must be the input cloud (see -h)");
     if (threads == 0)
