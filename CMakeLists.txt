@@ -7,6 +7,7 @@ option(PCL_WGICP_BUILD_EXAMPLES "Build the example programs" ON)
 option(PCL_WGICP_BUILD_BENCHMARKS "Build the Google Benchmark suites" OFF)
 option(PCL_WGICP_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
+option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 set(PCL_WGICP_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of the real lidar data used by tests and tools (never copied into the project)")
 
@@ -67,6 +68,9 @@ if(PCL_WGICP_BUILD_TESTS)
 endif()
 if(PCL_WGICP_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(PCL_WGICP_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- install + export: find_package(pcl_wgicp) -> pcl_wgicp::pcl_wgicp

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -70,6 +71,20 @@ shapeString(const std::vector<std::uint32_t>& dims)
   for (std::size_t i = 0; i < dims.size(); ++i)
     s += (i ? ", " : "") + std::to_string(dims[i]);
   return s + "]";
+}
+
+// Networks also run in float: every stored value must survive the conversion (a std of 1e-300
+// or a weight of 1e300 is finite in double but 0 or inf in float).
+bool
+fitsFloat(double v)
+{
+  return std::isfinite(v) && std::abs(v) <= std::numeric_limits<float>::max();
+}
+
+bool
+validStd(double v)
+{
+  return fitsFloat(v) && v >= std::numeric_limits<float>::min();
 }
 
 bool
@@ -259,17 +274,18 @@ validateModel(const Model& model, const std::string& source)
       || static_cast<std::size_t>(model.feature_std.size()) != d)
     fail("standardisation statistics do not have one mean and std per input");
   for (std::size_t i = 0; i < d; ++i) {
-    if (!std::isfinite(model.feature_mean(i)))
-      fail("mean of feature '" + model.feature_names[i] + "' is not finite");
-    if (!std::isfinite(model.feature_std(i)) || !(model.feature_std(i) > 0.0))
+    if (!fitsFloat(model.feature_mean(i)))
+      fail("mean of feature '" + model.feature_names[i] + "' is not finite in float");
+    if (!validStd(model.feature_std(i)))
       fail("std of feature '" + model.feature_names[i]
-           + "' is not finite and positive");
+           + "' is not in [FLT_MIN, FLT_MAX]");
   }
   if (model.parameters.size() != model.architecture.numParameters())
     fail(std::to_string(model.parameters.size()) + " parameters, the architecture has "
          + std::to_string(model.architecture.numParameters()));
-  if (!model.parameters.allFinite())
-    fail("a parameter is NaN or infinite");
+  for (Eigen::Index k = 0; k < model.parameters.size(); ++k)
+    if (!fitsFloat(model.parameters(k)))
+      fail("a parameter is NaN, infinite or beyond float range");
   if (model.description.size() > kMaxDescriptionLength)
     fail("description longer than 1 MiB");
 }
@@ -465,13 +481,13 @@ readModelFromBuffer(const std::uint8_t* data,
     model.feature_names.push_back(name);
     const std::size_t mean_at = r.position();
     model.feature_mean(i) = r.f64("feature mean");
-    if (!std::isfinite(model.feature_mean(i)))
-      fail("mean of feature '" + name + "' is not finite", mean_at);
+    if (!fitsFloat(model.feature_mean(i)))
+      fail("mean of feature '" + name + "' is not finite in float", mean_at);
     const std::size_t std_at = r.position();
     model.feature_std(i) = r.f64("feature std");
-    if (!std::isfinite(model.feature_std(i)) || !(model.feature_std(i) > 0.0))
+    if (!validStd(model.feature_std(i)))
       fail("std of feature '" + name + "' is " + std::to_string(model.feature_std(i))
-               + ", must be finite and positive",
+               + ", must be finite and positive (in [FLT_MIN, FLT_MAX])",
            std_at);
   }
 
@@ -517,9 +533,12 @@ readModelFromBuffer(const std::uint8_t* data,
         for (std::uint32_t j = 0; j < (is_weight ? cols : 1u); ++j) {
           const std::size_t at = r.position();
           const double v = r.f64("a value of '" + name + "'");
-          if (!std::isfinite(v))
+          if (!fitsFloat(v))
             fail("tensor '" + name + "' holds "
-                     + (std::isnan(v) ? "NaN" : "an infinity") + " at element "
+                     + (std::isnan(v)      ? "NaN"
+                        : std::isinf(v)    ? "an infinity"
+                                           : "a value beyond float range")
+                     + " at element "
                      + (is_weight ? shapeString({ i, j }) : shapeString({ i })),
                  at);
           out[i + static_cast<std::size_t>(j) * rows] = v; // column-major in memory

@@ -1,6 +1,7 @@
 #include <pcl_wgicp/io/sequence.h>
 
 #include <pcl/PCLPointCloud2.h>
+#include <pcl/common/io.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/conversions.h>
@@ -228,6 +229,15 @@ parsePcdHeader(const std::string& path, const std::string& text)
   }
   if (!header.has_width)
     fail(path, "header has no WIDTH");
+  // PCL holds WIDTH and HEIGHT in 32 bits; bounding them (and each point's size) keeps every
+  // product below 2^64.
+  constexpr std::uint64_t max32 = std::numeric_limits<std::uint32_t>::max();
+  if (header.width > max32 || header.height > max32 || header.points > max32 ||
+      header.width * header.height > max32)
+    fail(path, "header: WIDTH, HEIGHT or POINTS above 2^32 - 1");
+  for (std::size_t k = 0; k < n; ++k)
+    if (header.counts[k] > (1u << 20))
+      fail(path, "header: field '" + header.fields[k] + "' has COUNT above 2^20");
   if (!header.has_points)
     header.points = header.width * header.height;
   if (header.width * header.height != header.points)
@@ -317,6 +327,96 @@ readScalar(const std::uint8_t* p, std::uint8_t datatype)
   }
 }
 
+/** Bytes of a PLY scalar type, 0 for an unknown type name. */
+std::uint64_t
+plyTypeSize(const std::string& type)
+{
+  for (const char* t : {"char", "int8", "uchar", "uint8"})
+    if (type == t)
+      return 1;
+  for (const char* t : {"short", "int16", "ushort", "uint16"})
+    if (type == t)
+      return 2;
+  for (const char* t : {"int", "int32", "uint", "uint32", "float", "float32"})
+    if (type == t)
+      return 4;
+  return type == "double" || type == "float64" ? 8 : 0;
+}
+
+/** PCL's PLY parser aborts on an assert for a list property on the vertex element, skips lines
+ * it does not know, and allocates whatever vertex count the header claims: accept only the
+ * header lines of the PLY format, no vertex list property, and a vertex count the rest of the
+ * file can hold, before PCL sees the file. */
+void
+checkPlyHeader(const std::string& path, const std::string& text)
+{
+  std::size_t offset = 0, line_number = 0, vertex_properties = 0;
+  std::string element, format;
+  bool has_vertex = false;
+  std::uint64_t vertices = 0, vertex_bytes = 0;
+  for (;;) {
+    if (offset >= text.size())
+      fail(path, "PLY header has no end_header line");
+    std::size_t end = text.find('\n', offset);
+    if (end == std::string::npos)
+      end = text.size();
+    std::string line = text.substr(offset, end - offset);
+    if (!line.empty() && line.back() == '\r')
+      line.pop_back();
+    offset = end + 1;
+    const std::string where = "PLY header line " + std::to_string(++line_number) + ": ";
+    const std::vector<std::string> words = splitWords(line);
+    if (line_number == 1) {
+      if (words.size() != 1 || words[0] != "ply")
+        fail(path, where + "no 'ply' magic (not a PLY file)");
+      continue;
+    }
+    if (words.empty())
+      fail(path, where + "empty header line");
+    const std::string& key = words[0];
+    if (key == "comment" || key == "obj_info")
+      continue;
+    if (key == "end_header")
+      break;
+    std::uint64_t count = 0;
+    if (key == "format" && format.empty() && words.size() == 3 &&
+        (words[1] == "ascii" || words[1] == "binary_little_endian" ||
+         words[1] == "binary_big_endian"))
+      format = words[1];
+    else if (key == "element" && words.size() == 3 && parseCount(words[2], count)) {
+      element = words[1];
+      if (element == "vertex") {
+        if (has_vertex)
+          fail(path, where + "a second vertex element");
+        has_vertex = true;
+        vertices = count;
+      }
+    }
+    else if (key == "property" && !element.empty() && words.size() == 3 &&
+             plyTypeSize(words[1]) > 0) {
+      if (element == "vertex") {
+        vertex_bytes += plyTypeSize(words[1]);
+        ++vertex_properties;
+      }
+    }
+    else if (key == "property" && !element.empty() && words.size() == 5 && words[1] == "list" &&
+             plyTypeSize(words[2]) > 0 && plyTypeSize(words[3]) > 0) {
+      if (element == "vertex")
+        fail(path, where + "list property '" + words[4] + "' on the vertex element");
+    }
+    else
+      fail(path, where + "malformed or unknown header line '" + line.substr(0, 40) + "'");
+  }
+  if (format.empty())
+    fail(path, "PLY header has no valid format line");
+  // Every vertex needs vertex_bytes in binary, two characters a value in ascii.
+  const std::uint64_t body = offset < text.size() ? text.size() - offset : 0;
+  const std::uint64_t per_vertex = format == "ascii" ? 2 * vertex_properties : vertex_bytes;
+  if (vertices > 0 && (per_vertex == 0 || vertices > body / per_vertex))
+    fail(path, "PLY header claims " + std::to_string(vertices) + " vertices, the " +
+                   std::to_string(body) + " bytes after the header cannot hold them");
+}
+
 bool
 isKnownDatatype(std::uint8_t datatype)
 {
@@ -386,9 +486,43 @@ loadPcd(const std::string& path)
   const PcdHeader header = parsePcdHeader(path, text);
   checkPcdData(path, text, header);
 
+  // PCL decodes the checked data under a canonical header written from the checked one, never
+  // the file's own header: PCL's header parser reads lines ours rejects or skips (a malformed
+  // VIEWPOINT, say) differently, and crashed on such files.
+  std::ostringstream canonical;
+  canonical << "VERSION 0.7\nFIELDS";
+  for (const std::string& f : header.fields)
+    canonical << ' ' << f;
+  canonical << "\nSIZE";
+  for (const std::uint64_t v : header.sizes)
+    canonical << ' ' << v;
+  canonical << "\nTYPE";
+  for (const char t : header.types)
+    canonical << ' ' << t;
+  canonical << "\nCOUNT";
+  for (const std::uint64_t v : header.counts)
+    canonical << ' ' << v;
+  canonical << "\nWIDTH " << header.width << "\nHEIGHT " << header.height
+            << "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << header.points << "\nDATA " << header.data
+            << "\n";
   pcl::PCLPointCloud2 blob;
   pcl::PCDReader reader;
-  if (reader.read(path, blob) < 0)
+  std::istringstream canonical_stream(canonical.str());
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int pcd_version = 0, data_type = 0;
+  unsigned int data_index = 0;
+  int decoded = reader.readHeader(
+      canonical_stream, blob, origin, orientation, pcd_version, data_type, data_index);
+  if (decoded >= 0 && header.data == "ascii") {
+    std::istringstream body(text.substr(header.data_offset));
+    decoded = reader.readBodyASCII(body, blob, pcd_version);
+  }
+  else if (decoded >= 0)
+    decoded = reader.readBodyBinary(reinterpret_cast<const unsigned char*>(text.data()), blob,
+                                    pcd_version, header.data == "binary_compressed",
+                                    static_cast<unsigned int>(header.data_offset));
+  if (decoded < 0)
     fail(path, "PCL could not decode the " + header.data + " data starting at byte " +
                    std::to_string(header.data_offset) + " (corrupt file)");
 
@@ -585,6 +719,7 @@ loadPly(const std::string& path)
 {
   if (!std::filesystem::is_regular_file(path))
     throw SequenceError(path + ": cannot open for reading");
+  checkPlyHeader(path, readWholeFile(path));
   pcl::PCLPointCloud2 blob;
   if (pcl::io::loadPLYFile(path, blob) < 0)
     throw SequenceError(path + ": PCL could not read this PLY file (corrupt or unsupported)");
@@ -596,7 +731,18 @@ loadPly(const std::string& path)
     has_xyz = has_xyz || f.name == "x";
   if (!has_xyz)
     throw SequenceError(path + ": has no x, y, z vertex properties");
+  // PCL's PLY reader can leave the data shorter than its own width × height × point_step, and
+  // fromPCLPointCloud2 indexes an empty cloud: check both before converting.
+  const std::uint64_t n = static_cast<std::uint64_t>(blob.width) * blob.height;
+  if (blob.data.size() < n * blob.point_step)
+    throw SequenceError(path + ": vertex data is shorter than the header's vertex count");
+  for (const pcl::PCLPointField& f : blob.fields)
+    if (f.offset + static_cast<std::uint64_t>(pcl::getFieldSize(f.datatype)) * f.count >
+        blob.point_step)
+      throw SequenceError(path + ": vertex property '" + f.name + "' lies outside the vertex");
   pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZI>);
+  if (n == 0)
+    return cloud;
   pcl::fromPCLPointCloud2(blob, *cloud);
   return cloud;
 }

@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Sanitizer stage: (1) one clang-14 build with AddressSanitizer + UndefinedBehaviorSanitizer of
+# the library, the unit tests and the fuzz targets (build-asan, -O1), running every unit test
+# that does not need the example programs; (2) one ThreadSanitizer build (build-tsan) of the
+# threaded code's tests, with LLVM's libomp and its TSan annotations (libarcher), running them.
+# Both must be clean: any report fails the stage.
+#   bash scripts/sanitizers.sh [asan|tsan|all]   (default all)
+# Real-data tests read $PCL_WGICP_DATA_DIR; set PCL_WGICP_SANITIZE_DATA=1 to run them too
+# (slow under ASan), else they skip.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+what="${1:-all}"
+jobs="${PCL_WGICP_JOBS:-$(nproc)}"
+data_dir="$(pwd)/build-asan/no-data"
+if [[ "${PCL_WGICP_SANITIZE_DATA:-0}" == 1 ]]; then data_dir="$(pwd)/../shared/data"; fi
+common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
+        -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
+        "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
+        -DPCL_WGICP_BUILD_EXAMPLES=OFF -DPCL_WGICP_BUILD_BENCHMARKS=OFF -DPCL_WGICP_WERROR=ON)
+# The threaded code: registration (OpenMP correspondences / reductions), covariances, the
+# network, the simulator, the weight estimator, and the concurrency test.
+tsan_tests=(test_wgicp_core test_wgicp test_wgicp_weights test_weight_network
+            test_lidar_simulator test_point_weight_estimation test_concurrency)
+
+stage_start=$(date +%s)
+if [[ "$what" == all || "$what" == asan ]]; then
+  t0=$(date +%s)
+  san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+  cmake -S . -B build-asan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON \
+        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
+        "-DCMAKE_SHARED_LINKER_FLAGS=$san" -DPCL_WGICP_DATA_DIR="$data_dir" > /dev/null
+  cmake --build build-asan -j"$jobs"
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1:detect_stack_use_after_return=1"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  # The example-program tests skip here (no examples in this build).
+  ctest --test-dir build-asan --output-on-failure -j"$jobs"
+  echo "ASan+UBSan stage: $(( $(date +%s) - t0 )) s"
+fi
+if [[ "$what" == all || "$what" == tsan ]]; then
+  t0=$(date +%s)
+  san="-fsanitize=thread -fno-omit-frame-pointer"
+  cmake -S . -B build-tsan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=OFF \
+        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
+        "-DCMAKE_SHARED_LINKER_FLAGS=$san" -DPCL_WGICP_DATA_DIR="$data_dir" > /dev/null
+  cmake --build build-tsan -j"$jobs" --target "${tsan_tests[@]}"
+  # libomp's worker threads synchronise through the runtime, which TSan cannot see; the OMPT
+  # tool libarcher (LLVM) tells TSan about every OpenMP barrier, task and lock.
+  archer="$(ls /usr/lib/llvm-14/lib/libarcher.so 2>/dev/null || true)"
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
+  if [[ -n "$archer" ]]; then
+    export OMP_TOOL_LIBRARIES="$archer" ARCHER_OPTIONS="verbose=0"
+  fi
+  export OMP_NUM_THREADS="${OMP_NUM_THREADS:-4}"
+  for t in "${tsan_tests[@]}"; do
+    echo "== TSan: $t"
+    PCL_WGICP_DATA_DIR="$data_dir" "build-tsan/tests/$t" --gtest_brief=1
+  done
+  echo "TSan stage: $(( $(date +%s) - t0 )) s"
+fi
+echo "sanitizers finished in $(( $(date +%s) - stage_start )) s"
