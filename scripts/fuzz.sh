@@ -16,7 +16,7 @@ if [[ ${#targets[@]} -eq 0 ]]; then
   targets=()
   for f in fuzz/fuzz_*.cpp; do targets+=("$(basename "$f" .cpp)"); done
 fi
-bash scripts/fuzz_replay.sh --build-only "$build"
+[[ "${PCL_WGICP_FUZZ_PREBUILT:-0}" == 1 ]] || bash scripts/fuzz_replay.sh --build-only "$build"
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 printf '%-18s %12s %8s %8s %8s %s\n' target executions exec/s cov ft findings

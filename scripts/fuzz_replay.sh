@@ -2,6 +2,7 @@
 # Replays the seed corpus and every regression input through each fuzz target once (-runs=0):
 # a reader that crashes, leaks or trips a sanitizer on any of them fails this script. CI runs it.
 #   bash scripts/fuzz_replay.sh [build-dir=build-asan]
+#   PCL_WGICP_FUZZ_PREBUILT=1 bash scripts/fuzz_replay.sh <dir>   (targets in <dir>/fuzz/)
 # The build dir is configured (clang-14, ASan+UBSan, -DPCL_WGICP_BUILD_FUZZERS=ON) and the
 # targets built when needed; scripts/sanitizers.sh uses the same build dir.
 set -euo pipefail
@@ -12,7 +13,9 @@ build="${1:-build-asan}"
 start=$(date +%s)
 targets=()
 for f in fuzz/fuzz_*.cpp; do targets+=("$(basename "$f" .cpp)"); done
-if [[ ! -f "$build/CMakeCache.txt" ]]; then
+# PCL_WGICP_FUZZ_PREBUILT=1: the targets are already in <build-dir>/fuzz/ (built elsewhere).
+prebuilt="${PCL_WGICP_FUZZ_PREBUILT:-0}"
+if [[ $prebuilt != 1 && ! -f "$build/CMakeCache.txt" ]]; then
   san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
   cmake -S . -B "$build" -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
         -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only" \
@@ -21,7 +24,7 @@ if [[ ! -f "$build/CMakeCache.txt" ]]; then
         "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" "-DCMAKE_SHARED_LINKER_FLAGS=$san" \
         > /dev/null
 fi
-cmake --build "$build" -j"${PCL_WGICP_JOBS:-$(nproc)}" --target "${targets[@]}"
+[[ $prebuilt == 1 ]] || cmake --build "$build" -j"${PCL_WGICP_JOBS:-$(nproc)}" --target "${targets[@]}"
 [[ $build_only -eq 1 ]] && exit 0
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Sanitizer stage: (1) one clang-14 build with AddressSanitizer + UndefinedBehaviorSanitizer of
-# the library, the unit tests and the fuzz targets (build-asan, -O1), running every unit test
-# that does not need the example programs; (2) one ThreadSanitizer build (build-tsan) of the
-# threaded code's tests, with LLVM's libomp and its TSan annotations (libarcher), running them.
-# Both must be clean: any report fails the stage.
+# Sanitizer stage: (1) one clang-14 build with AddressSanitizer + UndefinedBehaviorSanitizer
+# (build-asan, -O1) of the library, the fuzz targets and the unit tests of the readers, the
+# model file, bad input, the registration core, the estimator, the network and the degenerate
+# scenes, running them; (2) one ThreadSanitizer build (build-tsan) of the threaded code's tests
+# (registration, covariances, network, estimator, simulator, the concurrency test), running
+# them with LLVM's libomp and its TSan annotations (libarcher). Any report fails the stage.
 #   bash scripts/sanitizers.sh [asan|tsan|all]   (default all)
-# Real-data tests read $PCL_WGICP_DATA_DIR; set PCL_WGICP_SANITIZE_DATA=1 to run them too
-# (slow under ASan), else they skip.
+# PCL_WGICP_SANITIZE_ALL=1 builds and runs every unit test under ASan+UBSan (slow).
+# Real-data tests skip here (PCL_WGICP_SANITIZE_DATA=1 runs them too, slow under ASan).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what="${1:-all}"
@@ -17,6 +18,9 @@ common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
         -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
         "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
         -DPCL_WGICP_BUILD_EXAMPLES=OFF -DPCL_WGICP_BUILD_BENCHMARKS=OFF -DPCL_WGICP_WERROR=ON)
+asan_tests=(test_sequence_io test_model_io test_model_path test_fuzz_regressions
+            test_wgicp_bad_input test_wgicp_core test_point_weight_estimation
+            test_weight_network test_point_features test_degenerate_scenes)
 # The threaded code: registration (OpenMP correspondences / reductions), covariances, the
 # network, the simulator, the weight estimator, and the concurrency test.
 tsan_tests=(test_wgicp_core test_wgicp test_wgicp_weights test_weight_network
@@ -29,11 +33,20 @@ if [[ "$what" == all || "$what" == asan ]]; then
   cmake -S . -B build-asan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON \
         "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
         "-DCMAKE_SHARED_LINKER_FLAGS=$san" -DPCL_WGICP_DATA_DIR="$data_dir" > /dev/null
-  cmake --build build-asan -j"$jobs"
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1:detect_stack_use_after_return=1"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-  # The example-program tests skip here (no examples in this build).
-  ctest --test-dir build-asan --output-on-failure -j"$jobs"
+  if [[ "${PCL_WGICP_SANITIZE_ALL:-0}" == 1 ]]; then
+    cmake --build build-asan -j"$jobs"
+    ctest --test-dir build-asan --output-on-failure -j"$jobs"
+  else
+    fuzzers=()
+    for f in fuzz/fuzz_*.cpp; do fuzzers+=("$(basename "$f" .cpp)"); done
+    cmake --build build-asan -j"$jobs" --target "${asan_tests[@]}" "${fuzzers[@]}"
+    for t in "${asan_tests[@]}"; do
+      echo "== ASan+UBSan: $t"
+      PCL_WGICP_DATA_DIR="$data_dir" "build-asan/tests/$t" --gtest_brief=1
+    done
+  fi
   echo "ASan+UBSan stage: $(( $(date +%s) - t0 )) s"
 fi
 if [[ "$what" == all || "$what" == tsan ]]; then

@@ -371,8 +371,12 @@ checkPlyHeader(const std::string& path, const std::string& text)
         fail(path, where + "no 'ply' magic (not a PLY file)");
       continue;
     }
-    if (words.empty())
-      fail(path, where + "empty header line");
+    // PCL asserts that a line starts with its keyword (" obj_info" aborts it).
+    if (words.empty() || line.compare(0, words[0].size(), words[0]) != 0)
+      fail(path, where + "empty line or white space before the keyword");
+    for (const char c : line)
+      if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
+        fail(path, where + "control character in the header");
     const std::string& key = words[0];
     if (key == "comment" || key == "obj_info")
       continue;
