@@ -1,5 +1,6 @@
-// Fuzz target: loadKittiCalibration (odometry `Tr:` line or raw-data `R:` / `T:` lines). Any
-// input must give a finite transform with last row 0 0 0 1 or throw SequenceError.
+// Fuzz target: loadKittiCalibration (odometry `Tr:` line or raw-data `R:` / `T:`
+// lines). Any input must give a finite transform with last row 0 0 0 1 or throw
+// SequenceError.
 #include "fuzz_check.h"
 #include "fuzz_input_file.h"
 
@@ -12,8 +13,7 @@ LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
   try {
     const Eigen::Matrix4d T = pcl_wgicp::loadKittiCalibration(file.write(data, size));
     PCL_WGICP_FUZZ_CHECK(T.allFinite() && T.row(3) == Eigen::RowVector4d(0, 0, 0, 1));
-  }
-  catch (const pcl_wgicp::SequenceError&) {
+  } catch (const pcl_wgicp::SequenceError&) {
   }
   return 0;
 }

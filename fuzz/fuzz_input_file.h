@@ -1,7 +1,7 @@
 /*
- * Fuzz-target helper: the readers take file paths, so each input is written to a file in
- * memory (/dev/shm when present, else the temp folder), named per process so that parallel
- * fuzzing jobs do not share it.
+ * Fuzz-target helper: the readers take file paths, so each input is written to a file
+ * in memory (/dev/shm when present, else the temp folder), named per process so that
+ * parallel fuzzing jobs do not share it.
  */
 #pragma once
 
@@ -17,10 +17,12 @@
 #include <filesystem>
 #include <string>
 
-namespace pcl_wgicp_fuzz {
+namespace pcl_wgicp_fuzz
+{
 
 /** \brief A per-process scratch file that holds the current fuzz input. */
-class InputFile {
+class InputFile
+{
 public:
   /** \param[in] extension file-name extension, with the dot (".pcd") */
   explicit InputFile(const std::string& extension)
@@ -29,7 +31,8 @@ public:
     const std::filesystem::path dir = std::filesystem::is_directory("/dev/shm")
                                           ? std::filesystem::path("/dev/shm")
                                           : std::filesystem::temp_directory_path();
-    path_ = (dir / ("pcl_wgicp_fuzz_" + std::to_string(::getpid()) + extension)).string();
+    path_
+        = (dir / ("pcl_wgicp_fuzz_" + std::to_string(::getpid()) + extension)).string();
     fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_TRUNC, 0600);
     if (fd_ < 0)
       std::abort();
@@ -42,23 +45,20 @@ public:
   }
 
   InputFile(const InputFile&) = delete;
-  InputFile&
-  operator=(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
 
-  /** \brief Replace the file's content by the input (the file stays open: no open/close a
-   * run); aborts if the file cannot be written. */
-  const std::string&
-  write(const std::uint8_t* data, std::size_t size)
+  /** \brief Replace the file's content by the input (the file stays open: no open/close
+   * a run); aborts if the file cannot be written. */
+  const std::string& write(const std::uint8_t* data, std::size_t size)
   {
-    if (::ftruncate(fd_, 0) != 0 ||
-        (size > 0 && ::pwrite(fd_, data, size, 0) != static_cast<ssize_t>(size)))
+    if (::ftruncate(fd_, 0) != 0
+        || (size > 0 && ::pwrite(fd_, data, size, 0) != static_cast<ssize_t>(size)))
       std::abort();
     return path_;
   }
 
   /** \brief The file's path. */
-  const std::string&
-  path() const
+  const std::string& path() const
   {
     return path_;
   }

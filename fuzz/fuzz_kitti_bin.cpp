@@ -1,5 +1,5 @@
-// Fuzz target: loadKittiBin. Any input must load a dense, finite cloud of size / 16 points or
-// throw SequenceError.
+// Fuzz target: loadKittiBin. Any input must load a dense, finite cloud of size / 16
+// points or throw SequenceError.
 #include "fuzz_check.h"
 #include "fuzz_input_file.h"
 
@@ -16,10 +16,9 @@ LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
     PCL_WGICP_FUZZ_CHECK(size % 16 == 0);
     PCL_WGICP_FUZZ_CHECK(cloud->size() == size / 16 && cloud->is_dense);
     for (const auto& p : *cloud)
-      PCL_WGICP_FUZZ_CHECK(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
-                           std::isfinite(p.intensity));
-  }
-  catch (const pcl_wgicp::SequenceError&) {
+      PCL_WGICP_FUZZ_CHECK(std::isfinite(p.x) && std::isfinite(p.y)
+                           && std::isfinite(p.z) && std::isfinite(p.intensity));
+  } catch (const pcl_wgicp::SequenceError&) {
   }
   return 0;
 }

@@ -1,5 +1,6 @@
-// Fuzz target: loadKittiPoses. Any input must give at least one finite pose (last row 0 0 0 1)
-// or throw SequenceError; an accepted file must survive a save / load round trip (%.9e).
+// Fuzz target: loadKittiPoses. Any input must give at least one finite pose (last row 0
+// 0 0 1) or throw SequenceError; an accepted file must survive a save / load round trip
+// (%.9e).
 #include "fuzz_check.h"
 #include "fuzz_input_file.h"
 
@@ -15,15 +16,15 @@ LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
   pcl_wgicp::PoseVector poses;
   try {
     poses = pcl_wgicp::loadKittiPoses(file.write(data, size));
-  }
-  catch (const pcl_wgicp::SequenceError&) {
+  } catch (const pcl_wgicp::SequenceError&) {
     return 0;
   }
   PCL_WGICP_FUZZ_CHECK(!poses.empty());
   for (const auto& T : poses)
     PCL_WGICP_FUZZ_CHECK(T.allFinite() && T.row(3) == Eigen::RowVector4d(0, 0, 0, 1));
-  // A finite double may print as a value outside double's range ("1.797693135e+308" rounds
-  // up): such a file is rejected on reload with SequenceError, which is the documented result.
+  // A finite double may print as a value outside double's range ("1.797693135e+308"
+  // rounds up): such a file is rejected on reload with SequenceError, which is the
+  // documented result.
   pcl_wgicp::saveKittiPoses(copy.path(), poses);
   try {
     const pcl_wgicp::PoseVector again = pcl_wgicp::loadKittiPoses(copy.path());
@@ -33,8 +34,7 @@ LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
         const double a = poses[i](k), b = again[i](k);
         PCL_WGICP_FUZZ_CHECK(std::abs(a - b) <= 1e-8 * std::abs(a) + 1e-300);
       }
-  }
-  catch (const pcl_wgicp::SequenceError&) {
+  } catch (const pcl_wgicp::SequenceError&) {
   }
   return 0;
 }

@@ -1,5 +1,5 @@
-// Fuzz target: loadPly (PCL's PLY parser behind our checks). Any input must load a consistent
-// cloud or throw SequenceError.
+// Fuzz target: loadPly (PCL's PLY parser behind our checks). Any input must load a
+// consistent cloud or throw SequenceError.
 #include "fuzz_check.h"
 #include "fuzz_input_file.h"
 
@@ -12,10 +12,9 @@ LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size)
   try {
     const auto cloud = pcl_wgicp::loadPly(file.write(data, size));
     PCL_WGICP_FUZZ_CHECK(cloud);
-    PCL_WGICP_FUZZ_CHECK(cloud->size() ==
-                         static_cast<std::size_t>(cloud->width) * cloud->height);
-  }
-  catch (const pcl_wgicp::SequenceError&) {
+    PCL_WGICP_FUZZ_CHECK(cloud->size()
+                         == static_cast<std::size_t>(cloud->width) * cloud->height);
+  } catch (const pcl_wgicp::SequenceError&) {
   }
   return 0;
 }
