@@ -47,17 +47,18 @@ validateModel(const Model& model, const std::string& source)
       || static_cast<std::size_t>(model.feature_std.size()) != d)
     fail("standardisation statistics do not have one mean and std per input");
   for (std::size_t i = 0; i < d; ++i) {
-    if (!std::isfinite(model.feature_mean(i)))
-      fail("mean of feature '" + model.feature_names[i] + "' is not finite");
-    if (!std::isfinite(model.feature_std(i)) || !(model.feature_std(i) > 0.0))
+    if (!format::fitsFloat(model.feature_mean(i)))
+      fail("mean of feature '" + model.feature_names[i] + "' is not finite in float");
+    if (!format::validStd(model.feature_std(i)))
       fail("std of feature '" + model.feature_names[i]
-           + "' is not finite and positive");
+           + "' is not in [FLT_MIN, FLT_MAX]");
   }
   if (model.parameters.size() != model.architecture.numParameters())
     fail(std::to_string(model.parameters.size()) + " parameters, the architecture has "
          + std::to_string(model.architecture.numParameters()));
-  if (!model.parameters.allFinite())
-    fail("a parameter is NaN or infinite");
+  for (Eigen::Index k = 0; k < model.parameters.size(); ++k)
+    if (!format::fitsFloat(model.parameters(k)))
+      fail("a parameter is NaN, infinite or beyond float range");
   if (model.description.size() > kMaxDescriptionLength)
     fail("description longer than 1 MiB");
 }

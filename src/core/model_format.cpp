@@ -1,5 +1,7 @@
 #include "model_format.h"
 
+#include <limits>
+
 #include <pcl_wgicp/core/model_io.h>
 
 #include <cctype>
@@ -65,6 +67,18 @@ validFeatureName(const std::string& name)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_'))
       return false;
   return true;
+}
+
+bool
+fitsFloat(double v)
+{
+  return std::isfinite(v) && std::abs(v) <= std::numeric_limits<float>::max();
+}
+
+bool
+validStd(double v)
+{
+  return fitsFloat(v) && v >= std::numeric_limits<float>::min();
 }
 
 } // namespace format

@@ -207,13 +207,13 @@ readModelFromBuffer(const std::uint8_t* data,
     model.feature_names.push_back(name);
     const std::size_t mean_at = r.position();
     model.feature_mean(i) = r.f64("feature mean");
-    if (!std::isfinite(model.feature_mean(i)))
-      fail("mean of feature '" + name + "' is not finite", mean_at);
+    if (!fitsFloat(model.feature_mean(i)))
+      fail("mean of feature '" + name + "' is not finite in float", mean_at);
     const std::size_t std_at = r.position();
     model.feature_std(i) = r.f64("feature std");
-    if (!std::isfinite(model.feature_std(i)) || !(model.feature_std(i) > 0.0))
+    if (!validStd(model.feature_std(i)))
       fail("std of feature '" + name + "' is " + std::to_string(model.feature_std(i))
-               + ", must be finite and positive",
+               + ", must be finite and positive (in [FLT_MIN, FLT_MAX])",
            std_at);
   }
 
@@ -259,9 +259,12 @@ readModelFromBuffer(const std::uint8_t* data,
         for (std::uint32_t j = 0; j < (is_weight ? cols : 1u); ++j) {
           const std::size_t at = r.position();
           const double v = r.f64("a value of '" + name + "'");
-          if (!std::isfinite(v))
+          if (!fitsFloat(v))
             fail("tensor '" + name + "' holds "
-                     + (std::isnan(v) ? "NaN" : "an infinity") + " at element "
+                     + (std::isnan(v)   ? "NaN"
+                        : std::isinf(v) ? "an infinity"
+                                        : "a value beyond float range")
+                     + " at element "
                      + (is_weight ? shapeString({ i, j }) : shapeString({ i })),
                  at);
           out[i + static_cast<std::size_t>(j) * rows] = v; // column-major in memory
