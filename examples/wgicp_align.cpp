@@ -7,6 +7,8 @@
  * distance of corresponding points, m²), convergence and the time, and writes the full-resolution
  * source cloud moved into the target frame.
  */
+#include <pcl_wgicp/common/voxel_downsample.h>
+#include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
@@ -95,12 +97,7 @@ downsample(const Cloud::Ptr& cloud, double voxel)
 {
   if (voxel <= 0.0)
     return cloud;
-  Cloud::Ptr out(new Cloud);
-  pcl::VoxelGrid<pcl::PointXYZI> grid;
-  grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
-  grid.setInputCloud(cloud);
-  grid.filter(*out);
-  return out;
+  return pcl_wgicp::common::voxelDownsample<pcl::PointXYZI>(cloud, voxel);
 }
 
 } // namespace
@@ -135,7 +132,7 @@ main(int argc, char** argv)
     if (rejection > 0.0 && model.empty())
       failWith("-rejection needs -model (without weights every point weighs 1)");
     if (threads == 0)
-      threads = omp_get_max_threads();
+      threads = pcl_wgicp::common::resolveThreadCount(0);
     omp_set_num_threads(threads);
 
     const Cloud::Ptr source_full = pcl_wgicp::loadCloud(argv[1]);

@@ -14,6 +14,7 @@
  * and writes per_frame.csv, summary.csv, summary.md (tables and the targets) and
  * error_vs_rejection.svg. Every method sees the same downsampled scans and covariances.
  */
+#include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
@@ -278,7 +279,7 @@ main(int argc, char** argv)
       failWith("-kd in 1..10, -seeds in 1..20, -sim_frames >= 3 and -threads >= 0 are required");
     if (!(tau > 0.0 && max_corr > 0.0))
       failWith("-tau and -max_corr must be positive");
-    threads = threads > 0 ? threads : std::max(1, omp_get_max_threads());
+    threads = pcl_wgicp::common::resolveThreadCount(threads);
     omp_set_num_threads(threads);
     std::filesystem::create_directories(out);
     pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);

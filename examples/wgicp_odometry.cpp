@@ -15,6 +15,7 @@
  * and a per-frame CSV, and one picture (trajectory.png): the trajectories from above and, with
  * reference poses, the translational error of every frame against the distance travelled.
  */
+#include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/io/odometry_csv.h>
 #include <pcl_wgicp/io/plot_xy.h>
@@ -224,7 +225,7 @@ main(int argc, char** argv)
     if (threads < 0 || max_frames < 0)
       failWith("-threads and -max_frames must not be negative");
     if (threads == 0)
-      threads = omp_get_max_threads();
+      threads = pcl_wgicp::common::resolveThreadCount(0);
     omp_set_num_threads(threads);
 
     const pcl_wgicp::LidarSequence sequence(folder);

@@ -17,6 +17,8 @@
  * drawn in increasing weight so high weights lie on top, and a numbered colour bar.
  * Points whose weight is not finite are left out of the picture.
  */
+#include <pcl_wgicp/common/voxel_downsample.h>
+#include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/io/plot_scatter.h>
 #include <pcl_wgicp/io/sequence.h>
@@ -90,13 +92,7 @@ downsample(const Cloud::Ptr& cloud, double voxel)
 {
   if (voxel <= 0.0)
     return cloud;
-  Cloud::Ptr out(new Cloud);
-  pcl::VoxelGrid<pcl::PointXYZI> grid;
-  grid.setLeafSize(
-      static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
-  grid.setInputCloud(cloud);
-  grid.filter(*out);
-  return out;
+  return pcl_wgicp::common::voxelDownsample<pcl::PointXYZI>(cloud, voxel);
 }
 
 /** Heuristic (not learned) weights: planarity (l2 - l1) / l3 of each k-neighbourhood,
@@ -205,7 +201,7 @@ main(int argc, char** argv)
     if (argv[1][0] == '-')
       failWith("the first argument must be the input cloud (see -h)");
     if (threads == 0)
-      threads = omp_get_max_threads();
+      threads = pcl_wgicp::common::resolveThreadCount(0);
     omp_set_num_threads(threads);
     pcl::console::setVerbosityLevel(
         pcl::console::L_ALWAYS); // our errors are one line, PCL's are not

@@ -1,6 +1,6 @@
 /**
  * PointWeightEstimation: per-point registration weights in [0, 1] from the
- * weight network (DESIGN.md section 5), as a pcl::Feature.
+ * weight network (docs/ARCHITECTURE.md §4), as a pcl::Feature.
  *
  * For every point it finds the k nearest neighbours (core::KdTree), computes the
  * neighbourhood covariance with core::computeCovariances, the very routine the

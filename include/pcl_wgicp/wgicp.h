@@ -426,7 +426,7 @@ public:
   double
   getFitnessScore(double max_range = std::numeric_limits<double>::max());
 
-  // ---- gradients of the estimated pose (DESIGN §3-4; impl/wgicp_gradients.hpp)
+  // ---- gradients of the estimated pose (docs/ARCHITECTURE.md §4; impl/wgicp_gradients.hpp)
 
   /** \brief After align: compute the pose Jacobians by the implicit function
    * theorem (docs/DIFFERENTIABLE_GICP.md). The problem is re-linearised once at

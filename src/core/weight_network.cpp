@@ -1,3 +1,4 @@
+#include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/weight_network.h>
 
 #include "network_kernels.h"
@@ -149,7 +150,7 @@ template <typename Scalar>
 int
 WeightNetwork<Scalar>::resolvedThreads() const
 {
-  return threads_ > 0 ? threads_ : std::max(1, omp_get_max_threads());
+  return common::resolveThreadCount(threads_);
 }
 
 template <typename Scalar>

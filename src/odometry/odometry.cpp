@@ -6,6 +6,7 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
+#include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
 #include <pcl_wgicp/point_weight_estimation.h>
@@ -158,13 +159,7 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan, StageTim
   // Stage 2: downsample.
   auto t = Clock::now();
   if (options_.voxel_size > 0.0) {
-    typename Cloud::Ptr down(new Cloud);
-    pcl::VoxelGrid<PointT> grid;
-    const float leaf = static_cast<float>(options_.voxel_size);
-    grid.setLeafSize(leaf, leaf, leaf);
-    grid.setInputCloud(scan);
-    grid.filter(*down);
-    frame.cloud = down;
+    frame.cloud = common::voxelDownsample<PointT>(scan, options_.voxel_size);
   } else
     frame.cloud = scan;
   ms.downsample = msSince(t);
@@ -234,11 +229,7 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
         reg.setSourceCovariances(frame.covariances);
       if (frame.weights)
         reg.setSourceWeights(*frame.weights);
-      reg.setInputTarget(impl_->target.cloud);
-      if (impl_->target.covariances)
-        reg.setTargetCovariances(impl_->target.covariances);
-      if (impl_->target.weights)
-        reg.setTargetWeights(*impl_->target.weights);
+      // The target (previous frame, its tree, covariances and weights) is already in place.
       reg.align(aligned, guess.template cast<Scalar>());
       record.converged = reg.hasConverged();
       record.iterations = reg.iterations();
@@ -264,9 +255,20 @@ void
 Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
 {
   impl_->target = frame;
-  // The covariances the registration computed for the source are the next target's.
-  if (!impl_->pcl_gicp && !records_.empty())
-    impl_->target.covariances = impl_->wgicp.getSourceCovariances();
+  if (impl_->pcl_gicp)
+    return;
+  auto& reg = impl_->wgicp;
+  if (records_.empty()) { // the first frame (or the first after reset) is only a target
+    reg.setInputTarget(frame.cloud);
+    if (frame.covariances)
+      reg.setTargetCovariances(frame.covariances);
+    if (frame.weights)
+      reg.setTargetWeights(*frame.weights);
+    return;
+  }
+  // The frame just registered becomes the target with its kd-tree, covariances and weights:
+  // nothing is computed twice.
+  reg.swapSourceAndTarget();
 }
 
 template class Odometry<pcl::PointXYZ, double>;

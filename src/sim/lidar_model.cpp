@@ -1,4 +1,5 @@
 #include <pcl_wgicp/sim/lidar_model.h>
+#include <pcl_wgicp/core/angles.h>
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +11,8 @@ namespace sim
 
 namespace
 {
-constexpr double kDeg = M_PI / 180.0;
+
+constexpr double kDeg = core::degToRad(1.0); // radians per degree
 } // namespace
 
 std::vector<double>

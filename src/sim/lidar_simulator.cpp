@@ -1,4 +1,5 @@
 #include <pcl_wgicp/sim/lidar_simulator.h>
+#include <pcl_wgicp/core/angles.h>
 
 #include <Eigen/Geometry>
 
@@ -12,7 +13,8 @@ namespace sim
 
 namespace
 {
-constexpr double kDeg = M_PI / 180.0;
+
+constexpr double kDeg = core::degToRad(1.0); // radians per degree
 // The road continues this far before the first and after the last frame, metres.
 constexpr double kExtension = 150.0;
 } // namespace

@@ -1,6 +1,6 @@
 /**
  * Exact gradients of the estimated pose by the implicit function theorem
- * (DESIGN §4), PCL-free.
+ * (docs/ARCHITECTURE.md §4), PCL-free.
  *
  * The solver (lm_solver.h) stops at a fixed point of its own iteration, i.e.
  * where the Gauss-Newton right-hand side vanishes:

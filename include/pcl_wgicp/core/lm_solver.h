@@ -1,5 +1,5 @@
 /**
- * Levenberg-Marquardt on SE(3) with left perturbations (DESIGN §4).
+ * Levenberg-Marquardt on SE(3) with left perturbations (docs/ARCHITECTURE.md §4).
  *
  * Each outer iteration re-linearises the objective (new correspondences,
  * omega and M at the current pose), then tries damped steps

@@ -13,7 +13,7 @@ namespace pcl_wgicp
 namespace core
 {
 
-/** \brief Layer sizes of the weight network; DESIGN.md's default is
+/** \brief Layer sizes of the weight network; the default of docs/ARCHITECTURE.md §4 is
  * 10 -> 32 -> 64 (point MLP), max-pool, [64 | 64] -> 64 -> 32 -> 1 (head).
  *
  * Layers are numbered 0 .. numLayers()-1: the point layers first, then the head.

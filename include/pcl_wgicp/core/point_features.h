@@ -1,5 +1,5 @@
 /**
- * The weight network's per-point input features (DESIGN.md section 5), computed
+ * The weight network's per-point input features (docs/ARCHITECTURE.md §4), computed
  * from a point in the sensor frame and the eigen-decomposition of its raw
  * (unregularised) neighbourhood covariance, as core::decomposeCovariance gives it.
  *

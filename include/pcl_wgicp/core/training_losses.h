@@ -1,6 +1,6 @@
 /**
  * Losses and differentiable weight transforms used when training the weight
- * network through the registration (DESIGN §4, "Rejection during training").
+ * network through the registration (docs/ARCHITECTURE.md §4, "Weights for rejection during training").
  * PCL-free; each forward function has an exact backward (vector-Jacobian
  * product) next to it.
  */

@@ -1,5 +1,5 @@
 /**
- * The per-point weight network: a compact PointNet (DESIGN.md section 5).
+ * The per-point weight network: a compact PointNet (docs/ARCHITECTURE.md §4).
  *
  *   raw features x_i (D)  --standardise-->  z_i = (x_i - mean) / std
  *   shared point MLP      h_i = LReLU(W_P ... LReLU(W_1 z_i + b_1) ... + b_P)   (C)

@@ -1,5 +1,5 @@
 /**
- * The weighted GICP objective (DESIGN §4), PCL-free.
+ * The weighted GICP objective (docs/ARCHITECTURE.md §4), PCL-free.
  *
  *   E(T) = sum_i w^A_i sum_{j in N_i} omega_ij d_ij^T M_ij d_ij,
  *   d_ij = b_j - (R a_i + t),  M_ij = (C^B_j + R C^A_i R^T)^-1.

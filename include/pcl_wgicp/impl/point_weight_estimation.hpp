@@ -1,6 +1,7 @@
 #ifndef PCL_WGICP_IMPL_POINT_WEIGHT_ESTIMATION_HPP_
 #define PCL_WGICP_IMPL_POINT_WEIGHT_ESTIMATION_HPP_
 
+#include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/model_cache.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/model_path.h>
@@ -161,7 +162,7 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
   const std::size_t n = input_->size();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const int threads
-      = threads_ > 0 ? static_cast<int>(threads_) : std::max(1, omp_get_max_threads());
+      = common::resolveThreadCount(static_cast<int>(threads_));
 
   // The registration's neighbourhoods: float points (NaN when invalid), the same
   // kd-tree and the same covariance routine, so the covariances are identical.

@@ -1,6 +1,6 @@
 /**
  * End-to-end training of the weight network through the differentiable registration
- * (DESIGN.md sections 1, 4 and 5).
+ * (docs/ARCHITECTURE.md §2 and §4).
  *
  * One training pair is a target scan t and a source scan t + s of a sequence with
  * poses. For each pair:

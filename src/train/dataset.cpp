@@ -1,4 +1,5 @@
 // Training and evaluation data: sequences in memory and per-cloud features.
+#include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/train/dataset.h>
 
 #include <pcl_wgicp/core/point_features.h>
@@ -44,12 +45,7 @@ downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel)
   finite->is_dense = true;
   if (voxel <= 0.0)
     return finite;
-  Cloud::Ptr out(new Cloud);
-  pcl::VoxelGrid<pcl::PointXYZ> grid;
-  grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
-  grid.setInputCloud(finite);
-  grid.filter(*out);
-  return out;
+  return common::voxelDownsample<pcl::PointXYZ>(finite, voxel);
 }
 
 Sequence

@@ -1,3 +1,4 @@
+#include <pcl_wgicp/core/angles.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 
 #include <Eigen/Geometry>
@@ -155,7 +156,7 @@ averageSegmentErrors(const std::vector<SegmentError>& errors)
   }
   const float num = static_cast<float>(errors.size());
   metrics.translation_percent = 100.0 * static_cast<double>(t_err / num);
-  metrics.rotation_deg_per_100m = 100.0 * 180.0 / M_PI * static_cast<double>(r_err / num);
+  metrics.rotation_deg_per_100m = 100.0 * core::radToDeg(static_cast<double>(r_err / num));
   return metrics;
 }
 
@@ -180,7 +181,7 @@ computePoseError(const Eigen::Matrix4d& reference, const Eigen::Matrix4d& estima
   const Eigen::Matrix4d error = rigidInverse(reference) * estimate;
   PoseError e;
   e.translation_m = error.topRightCorner<3, 1>().norm();
-  e.rotation_deg = rotationAngle(error.topLeftCorner<3, 3>()) * 180.0 / M_PI;
+  e.rotation_deg = core::radToDeg(rotationAngle(error.topLeftCorner<3, 3>()));
   return e;
 }
 

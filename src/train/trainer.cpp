@@ -1,4 +1,5 @@
-// The training loop of the weight network (train/trainer.h).
+// The training loop of the weight network (train/trainer.h); validation is in
+// trainer_validation.cpp.
 #include <pcl_wgicp/train/trainer.h>
 
 #include <pcl_wgicp/core/point_features.h>
@@ -6,11 +7,14 @@
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/odometry/odometry.h>
+#include <pcl_wgicp/common/console_level.h>
+#include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/core/angles.h>
 #include <pcl_wgicp/wgicp.h>
 
-#include <pcl/console/print.h>
+#include "trainer_impl.h"
 
-#include <omp.h>
+#include <pcl/console/print.h>
 
 #include <algorithm>
 #include <chrono>
@@ -25,8 +29,6 @@ namespace train
 
 namespace
 {
-
-using Registration = WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
 
 Eigen::Matrix4d
 yawMatrix(double angle)
@@ -69,11 +71,6 @@ augmentCloud(const Cloud& cloud, const Eigen::Matrix4d& yaw, double dropout, dou
   return out;
 }
 
-int
-resolveThreads(int threads)
-{
-  return threads > 0 ? threads : std::max(1, omp_get_max_threads());
-}
 
 } // namespace
 
@@ -104,27 +101,6 @@ deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& feat
   return rejectionWeights(network, features, rejection);
 }
 
-/** A validation frame's features, computed once (they do not depend on the network). */
-struct Trainer::ValidationFrame {
-  bool ok = false;
-  CloudFeatures features;
-};
-
-struct Trainer::Impl {
-  std::vector<std::shared_ptr<const Sequence>> training;
-  std::vector<std::shared_ptr<const Sequence>> validation;
-  std::vector<std::vector<ValidationFrame>>
-      validation_frames; // per validation sequence
-  Registration registration;
-  core::WeightNetwork<float> source_net;
-  core::WeightNetwork<float> target_net;
-  CloudFeatures source_features;
-  CloudFeatures target_features;
-  // The registration's own defaults, for validation runs.
-  int default_max_iterations = registration.getMaximumIterations();
-  double default_transformation_epsilon = registration.getTransformationEpsilon();
-  double default_rotation_epsilon = registration.getRotationEpsilon();
-};
 
 Trainer::Trainer(const TrainerOptions& options) : impl_(new Impl), options_(options)
 {
@@ -161,18 +137,6 @@ Trainer::addValidationSequence(std::shared_ptr<const Sequence> sequence)
 namespace
 {
 
-/** dst = src (parameters, standardisation), running on the given threads. */
-void
-copyNetwork(const core::WeightNetwork<float>& src,
-            int threads,
-            core::WeightNetwork<float>& dst)
-{
-  if (dst.getArchitecture() != src.getArchitecture())
-    dst = core::WeightNetwork<float>(src.getArchitecture());
-  dst.setParameters(src.getParameters());
-  dst.setInputStandardization(src.getInputMean(), src.getInputStd());
-  dst.setNumberOfThreads(threads);
-}
 
 std::vector<PairIndex>
 allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
@@ -187,15 +151,6 @@ allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
   return pairs;
 }
 
-/** Constant-velocity guess for (target t, source t + s): the motion of (t - s, t). */
-Eigen::Matrix4d
-constantVelocityGuess(const Sequence& sequence, const PairIndex& pair)
-{
-  const std::size_t step = pair.source - pair.target;
-  if (pair.target < step)
-    return Eigen::Matrix4d::Identity();
-  return relativePose(sequence, pair.target - step, pair.target);
-}
 
 } // namespace
 
@@ -217,7 +172,7 @@ Trainer::inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const
   for (const auto& sequence : impl_->training)
     for (const auto& cloud : sequence->clouds) {
       if (!computeCloudFeatures(*cloud, options_.k_neighbours, 1e-3,
-                                resolveThreads(options_.threads), features, error))
+                                common::resolveThreadCount(options_.threads), features, error))
         continue;
       const Eigen::MatrixXd f = features.features.cast<double>();
       sum += f.rowwise().sum();
@@ -243,7 +198,7 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
 {
   PairResult result;
   Impl& m = *impl_;
-  const int threads = resolveThreads(options_.threads);
+  const int threads = common::resolveThreadCount(options_.threads);
   std::string error;
   if (!computeCloudFeatures(target, options_.k_neighbours, 1e-3, threads, m.target_features,
                             error)
@@ -255,12 +210,12 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   std::vector<float> target_weights(target.size(), 1.0f), source_weights(source.size(), 1.0f);
   if (network) {
     for (core::WeightNetwork<float>* net : { &m.source_net, &m.target_net })
-      copyNetwork(*network, threads, *net);
+      detail::copyNetwork(*network, threads, *net);
     target_weights = rejectionWeights(m.target_net, m.target_features.features, target_rejection);
     source_weights = rejectionWeights(m.source_net, m.source_features.features, source_rejection);
   }
 
-  Registration& reg = m.registration;
+  detail::Registration& reg = m.registration;
   reg.setNumberOfThreads(static_cast<unsigned int>(threads));
   reg.setInputTarget(target.makeShared());
   reg.setInputSource(source.makeShared());
@@ -296,7 +251,7 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   if (!gradient || !network || result.loss > options_.max_loss)
     return result;
 
-  const Registration::WeightGradients g = reg.backpropagate(loss.gradient);
+  const detail::Registration::WeightGradients g = reg.backpropagate(loss.gradient);
   if (!g.valid || !g.source.allFinite() || !g.target.allFinite())
     return result;
   Eigen::VectorXf dparams;
@@ -312,126 +267,6 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   return result;
 }
 
-const std::vector<Trainer::ValidationFrame>&
-Trainer::validationFrames(std::size_t s)
-{
-  Impl& m = *impl_;
-  if (m.validation_frames.size() < m.validation.size())
-    m.validation_frames.resize(m.validation.size());
-  std::vector<ValidationFrame>& frames = m.validation_frames[s];
-  const Sequence& sequence = *m.validation[s];
-  if (frames.size() != sequence.clouds.size()) {
-    frames.assign(sequence.clouds.size(), ValidationFrame());
-    std::string error;
-    for (std::size_t i = 0; i < frames.size(); ++i)
-      frames[i].ok = computeCloudFeatures(*sequence.clouds[i],
-                                          options_.k_neighbours,
-                                          1e-3,
-                                          resolveThreads(options_.threads),
-                                          frames[i].features,
-                                          error);
-  }
-  return frames;
-}
-
-std::vector<std::vector<PairResult>>
-Trainer::validateSequence(const core::WeightNetwork<float>* network,
-                          std::size_t s,
-                          const std::vector<double>& ratios)
-{
-  const Sequence& sequence = *impl_->validation[s];
-  const std::vector<ValidationFrame>& frames = validationFrames(s);
-  const int threads = resolveThreads(options_.threads);
-  // Each frame's weights, once: as deployed (network) or every point 1 (plain GICP).
-  std::vector<std::shared_ptr<const std::vector<float>>> weights(frames.size());
-  if (network)
-    copyNetwork(*network, threads, impl_->target_net);
-  for (std::size_t i = 0; i < frames.size(); ++i)
-    if (frames[i].ok)
-      weights[i] = std::make_shared<const std::vector<float>>(
-          network ? deployedWeights(impl_->target_net, frames[i].features.features)
-                  : std::vector<float>(sequence.clouds[i]->size(), 1.0f));
-  // results[t][r]: pair (t, t + 1) at ratio r; unconverged unless registered.
-  std::vector<std::vector<PairResult>> results(frames.size() > 0 ? frames.size() - 1
-                                                                 : 0,
-                                               std::vector<PairResult>(ratios.size()));
-  odometry::OdometryOptions o;
-  o.voxel_size = 0.0;
-  o.min_points = 0;
-  o.covariance_neighbours = options_.k_neighbours;
-  o.soft_correspondences = options_.soft_correspondences;
-  o.soft_scale = options_.soft_scale;
-  o.max_correspondence_distance = options_.max_correspondence_distance;
-  o.threads = threads;
-  for (std::size_t r = 0; r < ratios.size(); ++r) {
-    o.rejection_ratio = network ? ratios[r] : 0.0;
-    odometry::Odometry<pcl::PointXYZ, double> odo(o);
-    for (std::size_t t = 0; t < frames.size(); ++t) {
-      if (!frames[t].ok) { // the pairs with this frame fail; start again after it
-        odo.reset();
-        continue;
-      }
-      odometry::PreparedFrame<pcl::PointXYZ> frame;
-      frame.cloud = sequence.clouds[t];
-      frame.covariances = frames[t].features.covariances;
-      frame.weights = weights[t];
-      Eigen::Matrix4d guess = Eigen::Matrix4d::Identity(); // pair (t - 1, t)
-      if (t > 0)
-        guess = constantVelocityGuess(sequence, { s, t - 1, t });
-      const bool first = odo.getRecords().empty();
-      const odometry::FrameRecord& record = odo.addPreparedFrame(frame, guess);
-      if (first || !record.converged)
-        continue;
-      PairResult& result = results[t - 1][r];
-      const Eigen::Matrix4d T_gt = relativePose(sequence, t - 1, t);
-      result.converged = true;
-      result.loss = core::frobeniusPoseLoss(record.relative, T_gt).value;
-      const PoseError e = computePoseError(T_gt, record.relative);
-      result.translation_error = e.translation_m;
-      result.rotation_error = e.rotation_deg;
-    }
-  }
-  return results;
-}
-
-ValidationResult
-Trainer::validate(const core::WeightNetwork<float>* network)
-{
-  ValidationResult out;
-  double loss = 0.0, t_err = 0.0, r_err = 0.0;
-  const std::vector<double> ratios
-      = network ? options_.rejection_ratios : std::vector<double>{ 0.0 };
-  for (std::size_t s = 0; s < impl_->validation.size(); ++s) {
-    const std::vector<std::vector<PairResult>> results
-        = validateSequence(network, s, ratios);
-    double sequence_error = 0.0;
-    int sequence_ok = 0;
-    for (const std::vector<PairResult>& pair : results)
-      for (const PairResult& r : pair) {
-        ++out.pairs;
-        if (!r.converged || r.loss > options_.max_loss) {
-          ++out.failed;
-          loss += options_.max_loss;
-          continue;
-        }
-        loss += r.loss;
-        t_err += r.translation_error;
-        r_err += r.rotation_error;
-        sequence_error += r.translation_error;
-        ++sequence_ok;
-      }
-    out.sequence_translation_error.push_back(sequence_ok ? sequence_error / sequence_ok : 0.0);
-  }
-  if (out.pairs > 0)
-    out.loss = loss / out.pairs;
-  const int ok = out.pairs - out.failed;
-  if (ok > 0) {
-    out.translation_error = t_err / ok;
-    out.rotation_error = r_err / ok;
-  }
-  return out;
-}
-
 std::vector<EpochRecord>
 Trainer::train(core::WeightNetwork<float>& network,
                const std::function<void(const EpochRecord&)>& on_epoch,
@@ -442,11 +277,10 @@ Trainer::train(core::WeightNetwork<float>& network,
   const auto elapsed = [&start] {
     return std::chrono::duration<double>(Clock::now() - start).count();
   };
-  const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
-  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); // refusals are counted instead
+  // Registration refusals are counted instead of printed, until train() returns or throws.
+  const common::ScopedConsoleLevel quiet(pcl::console::L_ALWAYS);
 
   if (network.getArchitecture().input_dim != core::kNumGeometricFeatures) {
-    pcl::console::setVerbosityLevel(level);
     throw std::invalid_argument("Trainer::train: the network must take the "
                                 + std::to_string(core::kNumGeometricFeatures)
                                 + " geometric features (core/point_features.h) as input");
@@ -454,7 +288,6 @@ Trainer::train(core::WeightNetwork<float>& network,
   std::mt19937 rng(options_.seed);
   std::vector<PairIndex> pairs = allPairs(impl_->training, options_.frame_steps);
   if (pairs.empty()) {
-    pcl::console::setVerbosityLevel(level);
     throw std::runtime_error("Trainer::train: no training pairs (sequences too short?)");
   }
   core::AdamOptions adam_options;
@@ -506,11 +339,11 @@ Trainer::train(core::WeightNetwork<float>& network,
       Eigen::Matrix4d T_gt = relativePose(sequence, pair.target, pair.source);
       Eigen::Matrix4d guess = uniform(rng) < options_.identity_guess_probability
                                   ? Eigen::Matrix4d::Identity()
-                                  : constantVelocityGuess(sequence, pair);
+                                  : detail::constantVelocityGuess(sequence, pair);
       Cloud::ConstPtr target = sequence.clouds[pair.target];
       Cloud::ConstPtr source = sequence.clouds[pair.source];
       if (options_.augment) {
-        const double yaw = (2.0 * uniform(rng) - 1.0) * options_.yaw_range_deg * M_PI / 180.0;
+        const double yaw = (2.0 * uniform(rng) - 1.0) * core::degToRad(options_.yaw_range_deg);
         const Eigen::Matrix4d R = yawMatrix(yaw);
         target = augmentCloud(*target, R, options_.dropout, options_.range_noise, rng);
         source = augmentCloud(*source, R, options_.dropout, options_.range_noise, rng);
@@ -567,7 +400,6 @@ Trainer::train(core::WeightNetwork<float>& network,
       break;
   }
   network.setParameters(best_parameters);
-  pcl::console::setVerbosityLevel(level);
   return history;
 }
 
