@@ -9,7 +9,8 @@
 //                         re-linearise at T* + the above (target: <= 3x forward)
 //   BM_ComputeGradients   the full 6 x (N + M + 3N) Jacobians, for reference
 //
-// Run: bench_gradients --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Run: bench_gradients --benchmark_repetitions=5
+// --benchmark_report_aggregates_only=true
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/implicit_gradient.h>
 #include <pcl_wgicp/core/kdtree.h>
@@ -25,11 +26,13 @@
 #include <random>
 #include <vector>
 
-namespace {
+namespace
+{
 
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
-using WGICP = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT, double>;
+using WGICP
+    = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT, double>;
 namespace core = pcl_wgicp::core;
 
 constexpr int kPoints = 10000;
@@ -44,22 +47,22 @@ yardPoint(std::mt19937& rng)
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double a = u(rng), b = u(rng), which = u(rng);
   if (which < 0.4)
-    return {-10.0 + 20.0 * a, -10.0 + 20.0 * b, 0.02 * std::sin(a * 9.0)};
+    return { -10.0 + 20.0 * a, -10.0 + 20.0 * b, 0.02 * std::sin(a * 9.0) };
   if (which < 0.55)
-    return {10.0, -10.0 + 20.0 * a, 4.0 * b};
+    return { 10.0, -10.0 + 20.0 * a, 4.0 * b };
   if (which < 0.7)
-    return {-10.0 + 20.0 * a, 10.0, 4.0 * b};
+    return { -10.0 + 20.0 * a, 10.0, 4.0 * b };
   if (which < 0.9) {
     const double cx = -6.0 + 4.0 * std::floor(4.0 * a);
     const double f = 4.0 * a - std::floor(4.0 * a);
     return f < 0.5 ? Eigen::Vector3d(cx + 2.0 * f * 2.0, -3.0 + 2.0 * b, 1.5)
                    : Eigen::Vector3d(cx + 2.0 * b, -3.0, 3.0 * (f - 0.5));
   }
-  return {-8.0 + 4.0 * a, 4.0 + 3.0 * b, 0.5 + 0.6 * a + 0.3 * b};
+  return { -8.0 + 4.0 * a, 4.0 + 3.0 * b, 0.5 + 0.6 * a + 0.3 * b };
 }
 
 struct Problem {
-  Cloud::Ptr source{new Cloud}, target{new Cloud};
+  Cloud::Ptr source{ new Cloud }, target{ new Cloud };
   std::vector<float> wa_f, wb_f;
   WGICP reg;
   Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();
@@ -74,8 +77,7 @@ struct Problem {
   core::FactorSettings settings;
   bool ok = false;
 
-  core::FactorInput
-  input() const
+  core::FactorInput input() const
   {
     core::FactorInput in;
     in.source_points = &src;
@@ -99,13 +101,18 @@ problem()
   std::mt19937 rng(1);
   std::normal_distribution<double> noise(0.0, 0.01);
   std::uniform_real_distribution<float> weight(0.3f, 1.0f);
-  p->T_gt = core::leftPerturb((core::Vector6d() << 0.01, -0.01, 0.03, 0.4, -0.2, 0.05).finished(),
-                              Eigen::Matrix4d::Identity());
+  p->T_gt = core::leftPerturb(
+      (core::Vector6d() << 0.01, -0.01, 0.03, 0.4, -0.2, 0.05).finished(),
+      Eigen::Matrix4d::Identity());
   const Eigen::Matrix4d inv = p->T_gt.inverse();
   for (int i = 0; i < kPoints; ++i) {
-    const Eigen::Vector3d w = yardPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-    const Eigen::Vector3f a = (inv.topLeftCorner<3, 3>() * w + inv.topRightCorner<3, 1>()).cast<float>();
-    const Eigen::Vector3f b = (yardPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng))).cast<float>();
+    const Eigen::Vector3d w
+        = yardPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3f a
+        = (inv.topLeftCorner<3, 3>() * w + inv.topRightCorner<3, 1>()).cast<float>();
+    const Eigen::Vector3f b
+        = (yardPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)))
+              .cast<float>();
     p->source->push_back(PointT(a.x(), a.y(), a.z()));
     p->target->push_back(PointT(b.x(), b.y(), b.z()));
     p->wa_f.push_back(weight(rng));
@@ -150,7 +157,8 @@ BM_ForwardLinearize(benchmark::State& state)
 {
   Problem& p = problem();
   if (!p.ok) {
-    state.SkipWithError("the alignment did not converge to a differentiable fixed point");
+    state.SkipWithError(
+        "the alignment did not converge to a differentiable fixed point");
     return;
   }
   core::WgicpFactor factor(p.input(), core::kdTreeSearch(p.target_tree), p.settings);
@@ -167,7 +175,8 @@ BM_ImplicitVjp(benchmark::State& state)
 {
   Problem& p = problem();
   if (!p.ok) {
-    state.SkipWithError("the alignment did not converge to a differentiable fixed point");
+    state.SkipWithError(
+        "the alignment did not converge to a differentiable fixed point");
     return;
   }
   core::WgicpFactor factor(p.input(), core::kdTreeSearch(p.target_tree), p.settings);
@@ -186,7 +195,8 @@ BM_Backpropagate(benchmark::State& state)
 {
   Problem& p = problem();
   if (!p.ok) {
-    state.SkipWithError("the alignment did not converge to a differentiable fixed point");
+    state.SkipWithError(
+        "the alignment did not converge to a differentiable fixed point");
     return;
   }
   for (auto _ : state) {
@@ -201,7 +211,8 @@ BM_ComputeGradients(benchmark::State& state)
 {
   Problem& p = problem();
   if (!p.ok) {
-    state.SkipWithError("the alignment did not converge to a differentiable fixed point");
+    state.SkipWithError(
+        "the alignment did not converge to a differentiable fixed point");
     return;
   }
   for (auto _ : state)

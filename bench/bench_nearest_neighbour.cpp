@@ -1,6 +1,7 @@
-// Nearest-neighbour structures on the outdoor pair at a 0.25 m voxel (about 6.2k points):
-// pcl::search::KdTree (FLANN, as PCL wraps it) against core::KdTree (nanoflann), for
-// GICP's two query kinds: 1-NN of transformed source points and k = 20 of the cloud's own points.
+// Nearest-neighbour structures on the outdoor pair at a 0.25 m voxel (about 6.2k
+// points): pcl::search::KdTree (FLANN, as PCL wraps it) against core::KdTree
+// (nanoflann), for GICP's two query kinds: 1-NN of transformed source points and k = 20
+// of the cloud's own points.
 #include <pcl_wgicp/core/kdtree.h>
 
 #include <pcl/filters/voxel_grid.h>
@@ -12,7 +13,8 @@
 #include <cstdlib>
 #include <string>
 
-namespace {
+namespace
+{
 
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 
@@ -137,8 +139,8 @@ BM_PclKdTreeBuild(benchmark::State& state)
 
 BENCHMARK(BM_PclKdTree)->Arg(1)->Arg(20)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CoreKdTree)
-    ->ArgsProduct({{1, 20}, {4, 8, 10, 16, 32}})
-    ->ArgNames({"k", "leaf"})
+    ->ArgsProduct({ { 1, 20 }, { 4, 8, 10, 16, 32 } })
+    ->ArgNames({ "k", "leaf" })
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CoreKdTreeBuild)->Arg(10)->Arg(16)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PclKdTreeBuild)->Unit(benchmark::kMicrosecond);

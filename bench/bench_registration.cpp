@@ -1,8 +1,10 @@
-// WeightedGeneralizedIterativeClosestPoint against pcl::GeneralizedIterativeClosestPoint on the
-// real outdoor pair: total, preprocessing (trees + covariances) and alignment timed separately,
-// 1 and 2 threads; scaling with the number of points; alignment time against the rejection ratio.
+// WeightedGeneralizedIterativeClosestPoint against
+// pcl::GeneralizedIterativeClosestPoint on the real outdoor pair: total, preprocessing
+// (trees + covariances) and alignment timed separately, 1 and 2 threads; scaling with
+// the number of points; alignment time against the rejection ratio.
 //
-//   build/bench/bench_registration --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   build/bench/bench_registration --benchmark_repetitions=5
+//   --benchmark_report_aggregates_only=true
 #include <pcl_wgicp/wgicp.h>
 
 #include <pcl/filters/random_sample.h>
@@ -17,7 +19,8 @@
 #include <random>
 #include <string>
 
-namespace {
+namespace
+{
 
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -46,7 +49,7 @@ struct Pair {
 const Pair&
 rawPair()
 {
-  static const Pair p{loadRaw("251371071.pcd"), loadRaw("251370668.pcd")};
+  static const Pair p{ loadRaw("251371071.pcd"), loadRaw("251370668.pcd") };
   return p;
 }
 
@@ -58,7 +61,7 @@ voxelPair(int voxel_mm)
   auto it = cache.find(voxel_mm);
   if (it != cache.end())
     return it->second;
-  Pair p{Cloud::Ptr(new Cloud), Cloud::Ptr(new Cloud)};
+  Pair p{ Cloud::Ptr(new Cloud), Cloud::Ptr(new Cloud) };
   pcl::VoxelGrid<PointT> grid;
   const float leaf = voxel_mm / 1000.0f;
   grid.setLeafSize(leaf, leaf, leaf);
@@ -78,7 +81,7 @@ sizedPair(int n)
   if (it != cache.end())
     return it->second;
   const Pair& fine = rawPair();
-  Pair p{Cloud::Ptr(new Cloud), Cloud::Ptr(new Cloud)};
+  Pair p{ Cloud::Ptr(new Cloud), Cloud::Ptr(new Cloud) };
   pcl::RandomSample<PointT> sample;
   sample.setSample(static_cast<unsigned>(n));
   sample.setSeed(42);
@@ -251,7 +254,8 @@ BM_WgicpRejection(benchmark::State& state)
     reg.align(out);
     benchmark::DoNotOptimize(reg.getFinalTransformation());
   }
-  state.counters["active_source"] = static_cast<double>(reg.getActiveSourceIndices().size());
+  state.counters["active_source"]
+      = static_cast<double>(reg.getActiveSourceIndices().size());
 }
 
 // An odometry loop over alternating frames: swapSourceAndTarget() makes the last
@@ -282,24 +286,44 @@ BM_WgicpSwapOdometry(benchmark::State& state)
 
 } // namespace
 
-BENCHMARK(BM_PclGicpTotal)->ArgName("voxel_mm")->Arg(250)->Arg(500)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PclGicpAlign)->ArgName("voxel_mm")->Arg(250)->Arg(500)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PclGicpTotal)
+    ->ArgName("voxel_mm")
+    ->Arg(250)
+    ->Arg(500)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PclGicpAlign)
+    ->ArgName("voxel_mm")
+    ->Arg(250)
+    ->Arg(500)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WgicpTotal)
-    ->ArgNames({"voxel_mm", "threads"})
-    ->ArgsProduct({{250, 500}, {1, 2}})
+    ->ArgNames({ "voxel_mm", "threads" })
+    ->ArgsProduct({ { 250, 500 }, { 1, 2 } })
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WgicpPreprocess)
-    ->ArgNames({"voxel_mm", "threads"})
-    ->ArgsProduct({{250, 500}, {1, 2}})
+    ->ArgNames({ "voxel_mm", "threads" })
+    ->ArgsProduct({ { 250, 500 }, { 1, 2 } })
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WgicpAlign)
-    ->ArgNames({"voxel_mm", "threads"})
-    ->ArgsProduct({{250, 500}, {1, 2}})
+    ->ArgNames({ "voxel_mm", "threads" })
+    ->ArgsProduct({ { 250, 500 }, { 1, 2 } })
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_WgicpScaling)->ArgName("points")->Arg(5000)->Arg(10000)->Arg(20000)->Arg(40000)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_WgicpRejection)->ArgName("reject_pct")->Arg(0)->Arg(25)->Arg(50)->Arg(75)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WgicpScaling)
+    ->ArgName("points")
+    ->Arg(5000)
+    ->Arg(10000)
+    ->Arg(20000)
+    ->Arg(40000)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WgicpRejection)
+    ->ArgName("reject_pct")
+    ->Arg(0)
+    ->Arg(25)
+    ->Arg(50)
+    ->Arg(75)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WgicpSwapOdometry)
-    ->ArgNames({"voxel_mm", "threads"})
-    ->ArgsProduct({{250, 500}, {1, 2}})
+    ->ArgNames({ "voxel_mm", "threads" })
+    ->ArgsProduct({ { 250, 500 }, { 1, 2 } })
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

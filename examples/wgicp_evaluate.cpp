@@ -3,13 +3,13 @@
  *
  *   wgicp_evaluate -data ../shared/data -out docs/results
  *
- * On data never used in training — real frames [55, 77) of kitti_raw_0005_even (reference poses)
- * and simulated drives with seeds 301-303 on KITTI trajectories 05, 07, 08 (exact poses) — it runs
- * frame-to-frame odometry (constant-velocity guesses) with our registration
- *   plain       no weights (every point 1), k_d = 1 and the evaluation k_d
- *   learned     the model's weights (as PointWeightEstimation outputs them), rejection 0-75 %
- *   learned_rank  the model's ranking for the rejection, every kept point weighted ~1
- *   random      random rejection at 25/50/75 %, several seeds
+ * On data never used in training — real frames [55, 77) of kitti_raw_0005_even
+ * (reference poses) and simulated drives with seeds 301-303 on KITTI trajectories 05,
+ * 07, 08 (exact poses) — it runs frame-to-frame odometry (constant-velocity guesses)
+ * with our registration plain       no weights (every point 1), k_d = 1 and the
+ * evaluation k_d learned     the model's weights (as PointWeightEstimation outputs
+ * them), rejection 0-75 % learned_rank  the model's ranking for the rejection, every
+ * kept point weighted ~1 random      random rejection at 25/50/75 %, several seeds
  *   planarity   keep the most planar points (the geometric heuristic) at 25/50/75 %
  * and writes per_frame.csv, summary.csv, summary.md (tables and the targets) and
  * error_vs_rejection.svg. Every method sees the same downsampled scans and covariances.
@@ -44,7 +44,8 @@
 #include <string>
 #include <vector>
 
-namespace {
+namespace
+{
 
 using Clock = std::chrono::steady_clock;
 
@@ -53,12 +54,16 @@ printHelp(const char* program)
 {
   std::printf(
       "Usage: %s -out <folder> [options]\n"
-      "Compares plain, learned, random and geometric weighting on held-out real and simulated data.\n"
-      "  -out <folder>         results folder (created): per_frame.csv, summary.csv, summary.md,\n"
+      "Compares plain, learned, random and geometric weighting on held-out real and "
+      "simulated data.\n"
+      "  -out <folder>         results folder (created): per_frame.csv, summary.csv, "
+      "summary.md,\n"
       "                        error_vs_rejection.svg\n"
       "  -model <file|name>    weight model (default: the default model)\n"
-      "  -data <folder>        data folder (default $PCL_WGICP_DATA_DIR, else ../shared/data);\n"
-      "                        without it only the simulated drives (built-in path) are used\n"
+      "  -data <folder>        data folder (default $PCL_WGICP_DATA_DIR, else "
+      "../shared/data);\n"
+      "                        without it only the simulated drives (built-in path) "
+      "are used\n"
       "  -voxel <m>            voxel size (default 0.5)\n"
       "  -kd <k>               soft correspondences of the compared runs (default 3)\n"
       "  -tau <m>              soft-correspondence scale (default 0.5)\n"
@@ -88,13 +93,13 @@ msSince(Clock::time_point t0)
 struct Frame {
   pcl_wgicp::train::Cloud::Ptr cloud;
   pcl_wgicp::train::CloudFeatures features;
-  std::vector<float> learned;   // deployed weights of the model
+  std::vector<float> learned; // deployed weights of the model
   double ms_neighbourhoods = 0.0;
   double ms_network = 0.0;
 };
 
 struct Method {
-  std::string kind;   // plain, learned, learned_rank, random, planarity
+  std::string kind; // plain, learned, learned_rank, random, planarity
   double ratio = 0.0;
   int seed = 0;
   int kd = 3;
@@ -125,7 +130,8 @@ weightsFor(const Method& m, const Frame& f, std::size_t frame_index)
     for (std::size_t i = 0; i < n; ++i)
       w[i] = 0.99f + 0.01f * f.learned[i];
   } else if (m.kind == "random") {
-    std::mt19937 rng(static_cast<std::uint32_t>(1000003u * static_cast<unsigned>(m.seed) + frame_index));
+    std::mt19937 rng(static_cast<std::uint32_t>(1000003u * static_cast<unsigned>(m.seed)
+                                                + frame_index));
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
     w.resize(n);
     for (auto& x : w)
@@ -149,8 +155,12 @@ struct RunResult {
 };
 
 RunResult
-runOdometry(const Method& m, const std::vector<Frame>& frames, const pcl_wgicp::train::Sequence& seq,
-            double tau, double max_corr, int threads)
+runOdometry(const Method& m,
+            const std::vector<Frame>& frames,
+            const pcl_wgicp::train::Sequence& seq,
+            double tau,
+            double max_corr,
+            int threads)
 {
   pcl_wgicp::odometry::OdometryOptions options;
   options.voxel_size = 0.0; // the sequences are downsampled
@@ -175,8 +185,8 @@ runOdometry(const Method& m, const std::vector<Frame>& frames, const pcl_wgicp::
     FrameResult r;
     r.ms_align = record.ms.registration;
     r.converged = record.converged;
-    const pcl_wgicp::PoseError e
-        = pcl_wgicp::computePoseError(pcl_wgicp::train::relativePose(seq, i - 1, i), record.relative);
+    const pcl_wgicp::PoseError e = pcl_wgicp::computePoseError(
+        pcl_wgicp::train::relativePose(seq, i - 1, i), record.relative);
     r.rpe_t = e.translation_m;
     r.rpe_r = e.rotation_deg;
     out.frames.push_back(r);
@@ -190,9 +200,18 @@ struct Summary {
   double ms_neighbourhoods = 0.0, ms_network = 0.0, ms_align = 0.0;
   int frames = 0, failures = 0;
   std::vector<double> drift; // t_rel per sequence, %
-  double meanT() const { return pcl_wgicp::summarizeErrors(rpe_t).mean; }
-  double meanR() const { return pcl_wgicp::summarizeErrors(rpe_r).mean; }
-  double msTotal() const { return (ms_neighbourhoods + ms_network + ms_align) / std::max(frames, 1); }
+  double meanT() const
+  {
+    return pcl_wgicp::summarizeErrors(rpe_t).mean;
+  }
+  double meanR() const
+  {
+    return pcl_wgicp::summarizeErrors(rpe_r).mean;
+  }
+  double msTotal() const
+  {
+    return (ms_neighbourhoods + ms_network + ms_align) / std::max(frames, 1);
+  }
 };
 
 std::string
@@ -208,28 +227,39 @@ struct Band {
   double mean = NAN, lo = NAN, hi = NAN;
 };
 
-/** Error against rejection ratio, one panel per data set: mean (line, dots) and the seeds' range
- * (bars) of each kind, plain GICP dashed. The format follows the extension (.svg, .png, .pdf). */
+/** Error against rejection ratio, one panel per data set: mean (line, dots) and the
+ * seeds' range (bars) of each kind, plain GICP dashed. The format follows the extension
+ * (.svg, .png, .pdf). */
 void
-writeSvg(const std::string& path, const std::vector<std::string>& datasets,
-         const std::map<std::string, std::map<std::string, std::map<double, Band>>>& curves,
-         const std::map<std::string, double>& plain)
+writeSvg(
+    const std::string& path,
+    const std::vector<std::string>& datasets,
+    const std::map<std::string, std::map<std::string, std::map<double, Band>>>& curves,
+    const std::map<std::string, double>& plain)
 {
   namespace plot = pcl_wgicp::io;
-  const std::map<std::string, plot::Colour> colour{ { "learned", plot::paletteColour(1) },
-                                                    { "random", plot::paletteColour(7) },
-                                                    { "planarity", plot::paletteColour(0) },
-                                                    { "learned_rank", plot::paletteColour(4) } };
+  const std::map<std::string, plot::Colour> colour{
+    { "learned", plot::paletteColour(1) },
+    { "random", plot::paletteColour(7) },
+    { "planarity", plot::paletteColour(0) },
+    { "learned_rank", plot::paletteColour(4) }
+  };
   std::vector<plot::XyPlot> panels(datasets.size());
   for (std::size_t d = 0; d < datasets.size(); ++d) {
     plot::XyPlot& p = panels[d];
     p.setLabels(datasets[d], "rejected points (%)", "mean translational RPE (cm)");
     p.setIncludeZeroY(true);
     p.setXRange(-3.0, 78.0);
-    p.addReferenceLine(plain.at(datasets[d]), "plain GICP", plot::Colour{ 0.0, 0.0, 0.0 });
+    p.addReferenceLine(
+        plain.at(datasets[d]), "plain GICP", plot::Colour{ 0.0, 0.0, 0.0 });
     std::size_t k = 0;
     for (const auto& kv : curves.at(datasets[d])) {
-      plot::PlotSeries s{ kv.first, {}, {}, colour.count(kv.first) ? colour.at(kv.first) : plot::paletteColour(k), 2.0 };
+      plot::PlotSeries s{ kv.first,
+                          {},
+                          {},
+                          colour.count(kv.first) ? colour.at(kv.first)
+                                                 : plot::paletteColour(k),
+                          2.0 };
       s.marker_radius = 3.5;
       for (const auto& q : kv.second) {
         s.x.push_back(100.0 * q.first);
@@ -252,7 +282,8 @@ writeSvg(const std::string& path, const std::vector<std::string>& datasets,
 int
 main(int argc, char** argv)
 {
-  if (pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+  if (pcl::console::find_switch(argc, argv, "-h")
+      || pcl::console::find_switch(argc, argv, "--help")) {
     printHelp(argv[0]);
     return 0;
   }
@@ -276,7 +307,8 @@ main(int argc, char** argv)
     if (!(voxel >= 0.05 && voxel <= 5.0))
       failWith("-voxel must be between 0.05 and 5 m");
     if (kd < 1 || kd > 10 || seeds < 1 || seeds > 20 || sim_frames < 3 || threads < 0)
-      failWith("-kd in 1..10, -seeds in 1..20, -sim_frames >= 3 and -threads >= 0 are required");
+      failWith("-kd in 1..10, -seeds in 1..20, -sim_frames >= 3 and -threads >= 0 are "
+               "required");
     if (!(tau > 0.0 && max_corr > 0.0))
       failWith("-tau and -max_corr must be positive");
     threads = pcl_wgicp::common::resolveThreadCount(threads);
@@ -287,36 +319,47 @@ main(int argc, char** argv)
     const std::string model_path = pcl_wgicp::resolveModelPath(model_name);
     const pcl_wgicp::core::Model model = pcl_wgicp::core::loadModel(model_path);
     if (model.feature_names != pcl_wgicp::core::pointFeatureNames(false))
-      failWith(model_path + ": the model needs features other than the 10 geometric ones");
-    pcl_wgicp::core::WeightNetwork<float> network = pcl_wgicp::core::makeNetwork<float>(model);
+      failWith(model_path
+               + ": the model needs features other than the 10 geometric ones");
+    pcl_wgicp::core::WeightNetwork<float> network
+        = pcl_wgicp::core::makeNetwork<float>(model);
     network.setNumberOfThreads(threads);
     std::printf("model %s\n", model_path.c_str());
 
     // --- held-out data ---
     const pcl_wgicp::train::DataSplits splits;
     const bool have_data = pcl_wgicp::train::isDataDirectory(data);
-    std::vector<std::pair<std::string, std::vector<pcl_wgicp::train::Sequence>>> datasets;
+    std::vector<std::pair<std::string, std::vector<pcl_wgicp::train::Sequence>>>
+        datasets;
     if (have_data) {
       const std::string real = data + "/kitti_raw_0005_even";
-      datasets.push_back({ "real (held-out frames)",
-                           { pcl_wgicp::train::loadRealSequence(real, real + "/poses_reference.txt",
-                                                                splits.real_test_first,
-                                                                splits.real_test_last, voxel) } });
+      datasets.push_back(
+          { "real (held-out frames)",
+            { pcl_wgicp::train::loadRealSequence(real,
+                                                 real + "/poses_reference.txt",
+                                                 splits.real_test_first,
+                                                 splits.real_test_last,
+                                                 voxel) } });
     } else {
-      std::printf("no data folder at %s: simulated drives on the built-in path only\n", data.c_str());
+      std::printf("no data folder at %s: simulated drives on the built-in path only\n",
+                  data.c_str());
     }
     {
       std::vector<pcl_wgicp::train::Sequence> sims;
       for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_test) {
         drive.frames = static_cast<std::size_t>(sim_frames);
-        sims.push_back(pcl_wgicp::train::simulateDrive(drive, have_data ? data : std::string(),
-                                                       pcl_wgicp::LidarSimulatorParameters(), voxel));
+        sims.push_back(
+            pcl_wgicp::train::simulateDrive(drive,
+                                            have_data ? data : std::string(),
+                                            pcl_wgicp::LidarSimulatorParameters(),
+                                            voxel));
       }
       datasets.push_back({ "simulated (unseen seeds)", std::move(sims) });
     }
 
     std::vector<Method> methods;
-    methods.push_back({ "plain", 0.0, 0, 1 }); // the registration's default, as pcl::GICP
+    methods.push_back(
+        { "plain", 0.0, 0, 1 }); // the registration's default, as pcl::GICP
     if (kd != 1)
       methods.push_back({ "plain", 0.0, 0, kd });
     for (double r : { 0.0, 0.25, 0.5, 0.75 })
@@ -330,20 +373,26 @@ main(int argc, char** argv)
       methods.push_back({ "planarity", r, 0, kd });
 
     std::ofstream per_frame(out + "/per_frame.csv");
-    per_frame << "dataset,sequence,method,kind,ratio,seed,kd,frame,converged,rpe_t_m,rpe_r_deg,"
+    per_frame << "dataset,sequence,method,kind,ratio,seed,kd,frame,converged,rpe_t_m,"
+                 "rpe_r_deg,"
                  "ms_neighbourhoods,ms_network,ms_align,points\n";
-    std::map<std::string, std::map<std::string, Summary>> summaries; // dataset -> label -> summary
+    std::map<std::string, std::map<std::string, Summary>>
+        summaries; // dataset -> label -> summary
     for (const auto& dataset : datasets) {
       for (const auto& seq : dataset.second) {
-        std::printf("%s: %s, %zu frames, %zu points in the first\n", dataset.first.c_str(),
-                    seq.name.c_str(), seq.clouds.size(), seq.clouds[0]->size());
+        std::printf("%s: %s, %zu frames, %zu points in the first\n",
+                    dataset.first.c_str(),
+                    seq.name.c_str(),
+                    seq.clouds.size(),
+                    seq.clouds[0]->size());
         std::vector<Frame> frames(seq.clouds.size());
         for (std::size_t i = 0; i < frames.size(); ++i) {
           Frame& f = frames[i];
           f.cloud = seq.clouds[i];
           std::string error;
           auto t0 = Clock::now();
-          if (!pcl_wgicp::train::computeCloudFeatures(*f.cloud, 20, 1e-3, threads, f.features, error))
+          if (!pcl_wgicp::train::computeCloudFeatures(
+                  *f.cloud, 20, 1e-3, threads, f.features, error))
             failWith(seq.name + " frame " + std::to_string(i) + ": " + error);
           f.ms_neighbourhoods = msSince(t0);
           t0 = Clock::now();
@@ -363,20 +412,27 @@ main(int argc, char** argv)
             s.ms_align += r.ms_align;
             ++s.frames;
             s.failures += r.converged ? 0 : 1;
-            per_frame << '"' << dataset.first << "\",\"" << seq.name << "\",\"" << m.label() << "\","
-                      << m.kind << ',' << m.ratio << ',' << m.seed << ',' << m.kd << ',' << i << ','
-                      << (r.converged ? 1 : 0) << ',' << r.rpe_t << ',' << r.rpe_r << ','
-                      << frames[i].ms_neighbourhoods << ',' << (learned ? frames[i].ms_network : 0.0)
-                      << ',' << r.ms_align << ',' << frames[i].cloud->size() << '\n';
+            per_frame << '"' << dataset.first << "\",\"" << seq.name << "\",\""
+                      << m.label() << "\"," << m.kind << ',' << m.ratio << ',' << m.seed
+                      << ',' << m.kd << ',' << i << ',' << (r.converged ? 1 : 0) << ','
+                      << r.rpe_t << ',' << r.rpe_r << ',' << frames[i].ms_neighbourhoods
+                      << ',' << (learned ? frames[i].ms_network : 0.0) << ','
+                      << r.ms_align << ',' << frames[i].cloud->size() << '\n';
           }
           const pcl_wgicp::DriftMetrics drift = pcl_wgicp::computeSegmentDrift(
               seq.poses, run.estimate, pcl_wgicp::shortSegmentLengths(), 1);
           if (drift.num_segments > 0)
             s.drift.push_back(drift.translation_percent);
-          std::fprintf(stderr, "\r  %-28s mean RPE %.2f cm   ", m.label().c_str(),
-                       100.0 * pcl_wgicp::summarizeErrors(std::vector<double>(
-                                   s.rpe_t.end() - static_cast<std::ptrdiff_t>(run.frames.size()),
-                                   s.rpe_t.end())).mean);
+          std::fprintf(stderr,
+                       "\r  %-28s mean RPE %.2f cm   ",
+                       m.label().c_str(),
+                       100.0
+                           * pcl_wgicp::summarizeErrors(
+                                 std::vector<double>(s.rpe_t.end()
+                                                         - static_cast<std::ptrdiff_t>(
+                                                             run.frames.size()),
+                                                     s.rpe_t.end()))
+                                 .mean);
         }
         std::fprintf(stderr, "\n");
       }
@@ -384,12 +440,14 @@ main(int argc, char** argv)
 
     // --- summary ---
     std::ofstream csv(out + "/summary.csv");
-    csv << "dataset,method,frames,failures,rpe_t_mean_cm,rpe_t_median_cm,rpe_r_mean_deg,t_rel_short_pct,"
+    csv << "dataset,method,frames,failures,rpe_t_mean_cm,rpe_t_median_cm,rpe_r_mean_"
+           "deg,t_rel_short_pct,"
            "ms_neighbourhoods,ms_network,ms_align,ms_total\n";
     std::ostringstream md;
-    md << "Model `" << std::filesystem::path(model_path).filename().string() << "`, voxel " << voxel
-       << " m, evaluation k_d " << kd << ", tau " << tau << " m, max correspondence " << max_corr
-       << " m, " << threads << " threads. RPE: frame-to-frame relative pose error; t_rel: KITTI "
+    md << "Model `" << std::filesystem::path(model_path).filename().string()
+       << "`, voxel " << voxel << " m, evaluation k_d " << kd << ", tau " << tau
+       << " m, max correspondence " << max_corr << " m, " << threads
+       << " threads. RPE: frame-to-frame relative pose error; t_rel: KITTI "
        << "drift over 5-50 m segments (mean over sequences); times per frame.\n";
     std::map<std::string, std::map<std::string, std::map<double, Band>>> curves;
     std::map<std::string, double> plain_t;
@@ -397,8 +455,10 @@ main(int argc, char** argv)
     for (const auto& dataset : datasets) {
       const std::string& d = dataset.first;
       names.push_back(d);
-      md << "\n### " << d << "\n\n| method | frames | not conv. | RPE t mean (cm) | RPE t median (cm) | "
-            "RPE r mean (°) | t_rel 5-50 m (%) | neighbourhoods (ms) | network (ms) | align (ms) | total (ms) |\n"
+      md << "\n### " << d
+         << "\n\n| method | frames | not conv. | RPE t mean (cm) | RPE t median (cm) | "
+            "RPE r mean (°) | t_rel 5-50 m (%) | neighbourhoods (ms) | network (ms) | "
+            "align (ms) | total (ms) |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|\n";
       std::map<std::string, std::map<double, std::vector<double>>> by_kind;
       std::map<std::string, std::map<double, std::vector<double>>> time_by_kind;
@@ -409,15 +469,18 @@ main(int argc, char** argv)
         for (double x : s.drift)
           drift += x / static_cast<double>(s.drift.size());
         const std::string drift_s = s.drift.empty() ? "" : fmt("%.2f", drift);
-        csv << '"' << d << "\",\"" << m.label() << "\"," << s.frames << ',' << s.failures << ','
-            << 100 * t.mean << ',' << 100 * t.median << ',' << s.meanR() << ',' << drift_s << ','
-            << s.ms_neighbourhoods / s.frames << ',' << s.ms_network / s.frames << ','
-            << s.ms_align / s.frames << ',' << s.msTotal() << '\n';
+        csv << '"' << d << "\",\"" << m.label() << "\"," << s.frames << ','
+            << s.failures << ',' << 100 * t.mean << ',' << 100 * t.median << ','
+            << s.meanR() << ',' << drift_s << ',' << s.ms_neighbourhoods / s.frames
+            << ',' << s.ms_network / s.frames << ',' << s.ms_align / s.frames << ','
+            << s.msTotal() << '\n';
         md << "| " << m.label() << " | " << s.frames << " | " << s.failures << " | "
            << fmt("%.3f", 100 * t.mean) << " | " << fmt("%.3f", 100 * t.median) << " | "
            << fmt("%.4f", s.meanR()) << " | " << drift_s << " | "
-           << fmt("%.1f", s.ms_neighbourhoods / s.frames) << " | " << fmt("%.1f", s.ms_network / s.frames)
-           << " | " << fmt("%.1f", s.ms_align / s.frames) << " | " << fmt("%.1f", s.msTotal()) << " |\n";
+           << fmt("%.1f", s.ms_neighbourhoods / s.frames) << " | "
+           << fmt("%.1f", s.ms_network / s.frames) << " | "
+           << fmt("%.1f", s.ms_align / s.frames) << " | " << fmt("%.1f", s.msTotal())
+           << " |\n";
         if (m.kind == "plain" && m.kd == kd) {
           plain_t[d] = 100 * t.mean;
           by_kind["plain"][0.0].push_back(100 * t.mean);
@@ -449,27 +512,35 @@ main(int argc, char** argv)
         const double l = curves[d]["learned"][r].mean;
         const double rnd = curves[d]["random"][r].mean;
         const double hr = curves[d]["planarity"][r].mean;
-        md << "- " << static_cast<int>(r * 100) << " %: learned " << fmt("%.3f", l) << " cm vs random "
-           << fmt("%.3f", rnd) << " (seeds " << fmt("%.3f", curves[d]["random"][r].lo) << "–"
-           << fmt("%.3f", curves[d]["random"][r].hi) << ") and planarity " << fmt("%.3f", hr)
-           << ": " << (l < rnd && l < hr ? "**beats both**" : "**does not beat both**") << "\n";
+        md << "- " << static_cast<int>(r * 100) << " %: learned " << fmt("%.3f", l)
+           << " cm vs random " << fmt("%.3f", rnd) << " (seeds "
+           << fmt("%.3f", curves[d]["random"][r].lo) << "–"
+           << fmt("%.3f", curves[d]["random"][r].hi) << ") and planarity "
+           << fmt("%.3f", hr) << ": "
+           << (l < rnd && l < hr ? "**beats both**" : "**does not beat both**") << "\n";
       }
-      const double l25 = curves[d]["learned"][0.25].mean, l50 = curves[d]["learned"][0.5].mean;
+      const double l25 = curves[d]["learned"][0.25].mean,
+                   l50 = curves[d]["learned"][0.5].mean;
       const double ms50 = time_by_kind["learned"][0.5][0];
-      md << "- 25 %: learned " << fmt("%.3f", l25) << " cm vs plain " << fmt("%.3f", plain) << " cm → "
-         << (l25 <= plain ? "**met**" : "**missed**") << "\n";
-      md << "- 50 %: learned " << fmt("%.3f", l50) << " cm = " << fmt("%.2f", l50 / plain)
-         << "× plain (≤ 1.10: " << (l50 <= 1.1 * plain ? "**met**" : "**missed**") << "); frame time "
-         << fmt("%.1f", ms50) << " vs " << fmt("%.1f", plain_ms) << " ms = " << fmt("%.2f", ms50 / plain_ms)
-         << "× (≤ 0.70: " << (ms50 <= 0.7 * plain_ms ? "**met**" : "**missed**") << ")\n";
+      md << "- 25 %: learned " << fmt("%.3f", l25) << " cm vs plain "
+         << fmt("%.3f", plain) << " cm → " << (l25 <= plain ? "**met**" : "**missed**")
+         << "\n";
+      md << "- 50 %: learned " << fmt("%.3f", l50)
+         << " cm = " << fmt("%.2f", l50 / plain)
+         << "× plain (≤ 1.10: " << (l50 <= 1.1 * plain ? "**met**" : "**missed**")
+         << "); frame time " << fmt("%.1f", ms50) << " vs " << fmt("%.1f", plain_ms)
+         << " ms = " << fmt("%.2f", ms50 / plain_ms)
+         << "× (≤ 0.70: " << (ms50 <= 0.7 * plain_ms ? "**met**" : "**missed**")
+         << ")\n";
     }
     std::ofstream(out + "/summary.md") << md.str();
     writeSvg(out + "/error_vs_rejection.svg", names, curves, plain_t);
     std::printf("%s", md.str().c_str());
-    std::printf("wrote %s/{per_frame.csv,summary.csv,summary.md,error_vs_rejection.svg}\n", out.c_str());
+    std::printf(
+        "wrote %s/{per_frame.csv,summary.csv,summary.md,error_vs_rejection.svg}\n",
+        out.c_str());
     return 0;
-  }
-  catch (const std::exception& e) {
+  } catch (const std::exception& e) {
     failWith(e.what());
   }
 }

@@ -1,19 +1,23 @@
 /*
- * wgicp_odometry — frame-to-frame lidar odometry over a sequence with the weighted GICP.
+ * wgicp_odometry — frame-to-frame lidar odometry over a sequence with the weighted
+ * GICP.
  *
- *   wgicp_odometry <sequence folder> [-voxel 0.5] [-model <file>] [-rejection 0.2] [-compare] -out run
+ *   wgicp_odometry <sequence folder> [-voxel 0.5] [-model <file>] [-rejection 0.2]
+ * [-compare] -out run
  *
- * The sequence is a folder of PCD files (sorted by name) or a KITTI velodyne/ folder. Each frame is
- * voxel-downsampled and registered to the previous one, starting from a constant-velocity guess.
- * The covariances computed for a frame as source are handed to the next alignment as target
- * covariances, so every cloud's neighbourhoods are computed once. With -model, per-point weights
- * come from pcl_wgicp::PointWeightEstimation (which also provides the covariances).
+ * The sequence is a folder of PCD files (sorted by name) or a KITTI velodyne/ folder.
+ * Each frame is voxel-downsampled and registered to the previous one, starting from a
+ * constant-velocity guess. The covariances computed for a frame as source are handed to
+ * the next alignment as target covariances, so every cloud's neighbourhoods are
+ * computed once. With -model, per-point weights come from
+ * pcl_wgicp::PointWeightEstimation (which also provides the covariances).
  *
- * With reference poses (-poses, or poses.txt / poses_reference.txt next to the frames) it reports
- * per-frame relative pose errors, KITTI t_rel / r_rel (or, for sequences shorter than 100 m, the
- * same definition over 5…50 m segments) and the ATE. -out writes, per method, KITTI and TUM poses
- * and a per-frame CSV, and one picture (trajectory.png): the trajectories from above and, with
- * reference poses, the translational error of every frame against the distance travelled.
+ * With reference poses (-poses, or poses.txt / poses_reference.txt next to the frames)
+ * it reports per-frame relative pose errors, KITTI t_rel / r_rel (or, for sequences
+ * shorter than 100 m, the same definition over 5…50 m segments) and the ATE. -out
+ * writes, per method, KITTI and TUM poses and a per-frame CSV, and one picture
+ * (trajectory.png): the trajectories from above and, with reference poses, the
+ * translational error of every frame against the distance travelled.
  */
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
@@ -42,7 +46,8 @@ namespace fs = std::filesystem;
 using Cloud = pcl::PointCloud<pcl::PointXYZI>;
 using Clock = std::chrono::steady_clock;
 
-namespace {
+namespace
+{
 
 [[noreturn]] void
 failWith(const std::string& message)
@@ -63,26 +68,35 @@ printHelp(const char* program)
 {
   std::printf(
       "Usage: %s <sequence folder> [options]\n"
-      "Frame-to-frame odometry with pcl_wgicp::WeightedGeneralizedIterativeClosestPoint.\n"
-      "  <sequence folder>     PCD files (sorted by name) or a KITTI velodyne/ folder of .bin scans\n"
+      "Frame-to-frame odometry with "
+      "pcl_wgicp::WeightedGeneralizedIterativeClosestPoint.\n"
+      "  <sequence folder>     PCD files (sorted by name) or a KITTI velodyne/ folder "
+      "of .bin scans\n"
       "  -voxel <m>            voxel size of the downsampling (default 0.5)\n"
       "  -model <file|name>    weight the points with this weight-network model\n"
-      "  -rejection <r>        drop the fraction r of lowest-weighted points (needs -model; default 0)\n"
-      "  -kd <k>               target neighbours per point: 1 = hard GICP (default), >= 2 soft\n"
+      "  -rejection <r>        drop the fraction r of lowest-weighted points (needs "
+      "-model; default 0)\n"
+      "  -kd <k>               target neighbours per point: 1 = hard GICP (default), "
+      ">= 2 soft\n"
       "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
       "  -threads <n>          threads (default: all cores)\n"
-      "  -poses <file>         reference poses, KITTI format in frame 0's lidar coordinates\n"
-      "                        (default: poses.txt or poses_reference.txt beside the frames)\n"
+      "  -poses <file>         reference poses, KITTI format in frame 0's lidar "
+      "coordinates\n"
+      "                        (default: poses.txt or poses_reference.txt beside the "
+      "frames)\n"
       "  -max_frames <n>       use only the first n frames\n"
-      "  -compare              also run pcl::GeneralizedIterativeClosestPoint (and, with -model,\n"
+      "  -compare              also run pcl::GeneralizedIterativeClosestPoint (and, "
+      "with -model,\n"
       "                        our registration without weights) on the same frames\n"
-      "  -out <folder>         write <method>_poses.txt (KITTI), <method>_poses.tum (TUM, for evo),\n"
+      "  -out <folder>         write <method>_poses.txt (KITTI), <method>_poses.tum "
+      "(TUM, for evo),\n"
       "                        <method>_frames.csv and trajectory.png\n"
       "  -h                    this help\n",
       program);
 }
 
-// ---- odometry ----------------------------------------------------------------------------------
+// ---- odometry
+// ----------------------------------------------------------------------------------
 
 using Odometry = pcl_wgicp::odometry::Odometry<pcl::PointXYZI>;
 
@@ -95,8 +109,13 @@ struct Method {
 };
 
 std::shared_ptr<Odometry>
-makeOdometry(pcl_wgicp::odometry::RegistrationMethod method, const std::string& model, double voxel,
-             double rejection, int kd, double max_corr, int threads)
+makeOdometry(pcl_wgicp::odometry::RegistrationMethod method,
+             const std::string& model,
+             double voxel,
+             double rejection,
+             int kd,
+             double max_corr,
+             int threads)
 {
   pcl_wgicp::odometry::OdometryOptions o;
   o.method = method;
@@ -114,34 +133,48 @@ showProgress(std::size_t done, std::size_t total, double ms_per_frame)
 {
   const int width = 40;
   const int filled = static_cast<int>(width * done / std::max<std::size_t>(total, 1));
-  std::fprintf(stderr, "\r[%s%s] %zu/%zu frames, %.0f ms/frame ", std::string(filled, '#').c_str(),
-               std::string(width - filled, ' ').c_str(), done, total, ms_per_frame);
+  std::fprintf(stderr,
+               "\r[%s%s] %zu/%zu frames, %.0f ms/frame ",
+               std::string(filled, '#').c_str(),
+               std::string(width - filled, ' ').c_str(),
+               done,
+               total,
+               ms_per_frame);
   if (done == total)
     std::fprintf(stderr, "\n");
   std::fflush(stderr);
 }
 
-/** trajectory.png: the top view (metres, legend, start, scale bar) and, with reference poses, the
- * translational error of every frame against the distance travelled, side by side. */
+/** trajectory.png: the top view (metres, legend, start, scale bar) and, with reference
+ * poses, the translational error of every frame against the distance travelled, side by
+ * side. */
 void
-drawTrajectories(const std::string& path, const std::vector<Method>& methods, const pcl_wgicp::PoseVector* reference)
+drawTrajectories(const std::string& path,
+                 const std::vector<Method>& methods,
+                 const pcl_wgicp::PoseVector* reference)
 {
   namespace plot = pcl_wgicp::io;
   plot::XyPlot top;
   top.setLabels("Trajectories, top view", "x (m)", "y (m)");
   top.setEqualAspect(true, "m");
-  auto series = [](const std::string& name, const pcl_wgicp::PoseVector& poses, const plot::Colour& c, double w) {
-    plot::PlotSeries s{name, {}, {}, c, w};
+  auto series = [](const std::string& name,
+                   const pcl_wgicp::PoseVector& poses,
+                   const plot::Colour& c,
+                   double w) {
+    plot::PlotSeries s{ name, {}, {}, c, w };
     for (const Eigen::Matrix4d& T : poses)
       s.x.push_back(T(0, 3)), s.y.push_back(T(1, 3));
     return s;
   };
   if (reference)
-    top.addSeries(series("reference", *reference, plot::Colour{0.0, 0.0, 0.0}, 4.0));
+    top.addSeries(series("reference", *reference, plot::Colour{ 0.0, 0.0, 0.0 }, 4.0));
   for (std::size_t k = 0; k < methods.size(); ++k) {
-    top.addSeries(series(methods[k].name, methods[k].poses, plot::paletteColour(k), 2.0));
-    plot::PlotSeries end = series("", {methods[k].poses.back()}, plot::paletteColour(k), 0.0);
-    end.marker_radius = 4.5; // where each method ends: drift shows as a gap between the dots
+    top.addSeries(
+        series(methods[k].name, methods[k].poses, plot::paletteColour(k), 2.0));
+    plot::PlotSeries end
+        = series("", { methods[k].poses.back() }, plot::paletteColour(k), 0.0);
+    end.marker_radius
+        = 4.5; // where each method ends: drift shows as a gap between the dots
     top.addSeries(end);
   }
   top.addMarker(0.0, 0.0, "start");
@@ -150,30 +183,39 @@ drawTrajectories(const std::string& path, const std::vector<Method>& methods, co
     return;
   }
   plot::XyPlot error;
-  error.setLabels("Translational error per frame", "distance travelled (m)", "relative pose error (cm)");
+  error.setLabels("Translational error per frame",
+                  "distance travelled (m)",
+                  "relative pose error (cm)");
   error.setIncludeZeroY(true);
-  std::vector<double> distance{0.0};
+  std::vector<double> distance{ 0.0 };
   for (std::size_t i = 1; i < reference->size(); ++i)
-    distance.push_back(distance.back() +
-                       ((*reference)[i].topRightCorner<3, 1>() - (*reference)[i - 1].topRightCorner<3, 1>()).norm());
+    distance.push_back(distance.back()
+                       + ((*reference)[i].topRightCorner<3, 1>()
+                          - (*reference)[i - 1].topRightCorner<3, 1>())
+                             .norm());
   for (std::size_t k = 0; k < methods.size(); ++k) {
     const auto rpe = pcl_wgicp::computeRelativePoseErrors(*reference, methods[k].poses);
-    plot::PlotSeries s{"", {}, {}, plot::paletteColour(k), 1.6};
+    plot::PlotSeries s{ "", {}, {}, plot::paletteColour(k), 1.6 };
     s.marker_radius = 2.5;
     double sum = 0.0;
     std::size_t finite = 0;
-    for (std::size_t i = 0; i < rpe.translation_m.size() && i + 1 < distance.size(); ++i) {
+    for (std::size_t i = 0; i < rpe.translation_m.size() && i + 1 < distance.size();
+         ++i) {
       s.x.push_back(distance[i + 1]);
       s.y.push_back(100.0 * rpe.translation_m[i]);
       if (std::isfinite(s.y.back()))
         sum += s.y.back(), ++finite;
     }
     char name[160];
-    std::snprintf(name, sizeof(name), "%s (mean %.2f cm)", methods[k].name.c_str(), sum / std::max<std::size_t>(1, finite));
+    std::snprintf(name,
+                  sizeof(name),
+                  "%s (mean %.2f cm)",
+                  methods[k].name.c_str(),
+                  sum / std::max<std::size_t>(1, finite));
     s.name = name;
     error.addSeries(s);
   }
-  plot::saveFigure(path, {&top, &error}, {700, 760}, 680);
+  plot::saveFigure(path, { &top, &error }, { 700, 760 }, 680);
 }
 
 std::string
@@ -191,7 +233,8 @@ formatValue(double v, const char* format)
 int
 main(int argc, char** argv)
 {
-  if (argc < 2 || pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+  if (argc < 2 || pcl::console::find_switch(argc, argv, "-h")
+      || pcl::console::find_switch(argc, argv, "--help")) {
     printHelp(argv[0]);
     return argc < 2 ? 1 : 0;
   }
@@ -236,16 +279,17 @@ main(int argc, char** argv)
       failWith(sequence.getFolder() + " has fewer than 2 frames to register");
 
     if (poses_path.empty())
-      for (const fs::path& dir : {fs::path(folder), fs::path(sequence.getFolder()).parent_path()})
-        for (const char* name : {"poses.txt", "poses_reference.txt"})
+      for (const fs::path& dir :
+           { fs::path(folder), fs::path(sequence.getFolder()).parent_path() })
+        for (const char* name : { "poses.txt", "poses_reference.txt" })
           if (poses_path.empty() && fs::exists(dir / name))
             poses_path = (dir / name).string();
     std::unique_ptr<pcl_wgicp::PoseVector> reference;
     if (!poses_path.empty()) {
       reference.reset(new pcl_wgicp::PoseVector(pcl_wgicp::loadKittiPoses(poses_path)));
       if (reference->size() < n)
-        failWith(poses_path + " has " + std::to_string(reference->size()) + " poses for " +
-                 std::to_string(n) + " frames");
+        failWith(poses_path + " has " + std::to_string(reference->size())
+                 + " poses for " + std::to_string(n) + " frames");
       reference->resize(n);
       // Express the reference in the first processed frame's coordinates.
       const Eigen::Matrix4d first_inverse = reference->front().inverse();
@@ -255,21 +299,49 @@ main(int argc, char** argv)
 
     using pcl_wgicp::odometry::RegistrationMethod;
     std::vector<Method> methods;
-    methods.push_back({model.empty() ? "wgicp" : "wgicp_weighted", {30, 90, 220},
-                       makeOdometry(RegistrationMethod::WGICP, model, voxel, rejection, kd, max_corr, threads), {}});
+    methods.push_back({ model.empty() ? "wgicp" : "wgicp_weighted",
+                        { 30, 90, 220 },
+                        makeOdometry(RegistrationMethod::WGICP,
+                                     model,
+                                     voxel,
+                                     rejection,
+                                     kd,
+                                     max_corr,
+                                     threads),
+                        {} });
     if (compare) {
-      methods.push_back({"pcl_gicp", {220, 40, 40},
-                         makeOdometry(RegistrationMethod::PCL_GICP, "", voxel, 0.0, kd, max_corr, threads), {}});
+      methods.push_back(
+          { "pcl_gicp",
+            { 220, 40, 40 },
+            makeOdometry(
+                RegistrationMethod::PCL_GICP, "", voxel, 0.0, kd, max_corr, threads),
+            {} });
       if (!model.empty())
-        methods.push_back({"wgicp_unweighted", {20, 170, 60},
-                           makeOdometry(RegistrationMethod::WGICP, "", voxel, 0.0, kd, max_corr, threads), {}});
+        methods.push_back(
+            { "wgicp_unweighted",
+              { 20, 170, 60 },
+              makeOdometry(
+                  RegistrationMethod::WGICP, "", voxel, 0.0, kd, max_corr, threads),
+              {} });
     }
-    std::printf("sequence: %s (%zu of %zu frames, %s)\n", sequence.getFolder().c_str(), n, sequence.size(),
-                sequence.getFormat() == pcl_wgicp::LidarSequence::Format::PCD ? "PCD" : "KITTI .bin");
-    std::printf("reference poses: %s\n", poses_path.empty() ? "none" : poses_path.c_str());
-    std::printf("voxel %.2f m, max correspondence %.2f m, k_d %d, %s, threads %d\n", voxel, max_corr, kd,
-                model.empty() ? "no weights" : ("model " + model + ", rejection " + std::to_string(rejection)).c_str(),
-                threads);
+    std::printf("sequence: %s (%zu of %zu frames, %s)\n",
+                sequence.getFolder().c_str(),
+                n,
+                sequence.size(),
+                sequence.getFormat() == pcl_wgicp::LidarSequence::Format::PCD
+                    ? "PCD"
+                    : "KITTI .bin");
+    std::printf("reference poses: %s\n",
+                poses_path.empty() ? "none" : poses_path.c_str());
+    std::printf(
+        "voxel %.2f m, max correspondence %.2f m, k_d %d, %s, threads %d\n",
+        voxel,
+        max_corr,
+        kd,
+        model.empty()
+            ? "no weights"
+            : ("model " + model + ", rejection " + std::to_string(rejection)).c_str(),
+        threads);
 
     std::vector<double> ms_load(n);
     std::vector<std::string> file_names(n);
@@ -283,9 +355,9 @@ main(int argc, char** argv)
       for (Method& m : methods) {
         try {
           m.poses.push_back(m.odometry->addFrame(cloud).pose);
-        }
-        catch (const pcl_wgicp::odometry::OdometryError& e) {
-          failWith(sequence.getFramePaths()[i] + ": " + e.what() + "; use a smaller -voxel");
+        } catch (const pcl_wgicp::odometry::OdometryError& e) {
+          failWith(sequence.getFramePaths()[i] + ": " + e.what()
+                   + "; use a smaller -voxel");
         }
       }
       ms_total += msSince(frame_start);
@@ -293,9 +365,20 @@ main(int argc, char** argv)
     }
 
     // ---- report ----
-    std::printf("\n%-18s %6s %9s %9s %9s %9s %10s %10s %8s %7s %7s %7s %7s\n", "method", "frames", "rpe_t_cm",
-                "rpe_t_med", "rpe_r_deg", "rpe_r_med", "t_rel_%", "r_rel_d100", "ate_m", "ms_pre", "ms_inf",
-                "ms_aln", "ms_tot");
+    std::printf("\n%-18s %6s %9s %9s %9s %9s %10s %10s %8s %7s %7s %7s %7s\n",
+                "method",
+                "frames",
+                "rpe_t_cm",
+                "rpe_t_med",
+                "rpe_r_deg",
+                "rpe_r_med",
+                "t_rel_%",
+                "r_rel_d100",
+                "ate_m",
+                "ms_pre",
+                "ms_inf",
+                "ms_aln",
+                "ms_tot");
     std::string drift_label = "KITTI 100-800 m";
     for (const Method& m : methods) {
       pcl_wgicp::ErrorSummary st, sr;
@@ -309,10 +392,12 @@ main(int argc, char** argv)
         sr = pcl_wgicp::summarizeErrors(rpe.rotation_deg);
         drift = pcl_wgicp::computeKittiDrift(*reference, m.poses);
         if (drift.num_segments == 0) {
-          drift = pcl_wgicp::computeSegmentDrift(*reference, m.poses, pcl_wgicp::shortSegmentLengths());
+          drift = pcl_wgicp::computeSegmentDrift(
+              *reference, m.poses, pcl_wgicp::shortSegmentLengths());
           drift_label = "short segments 5-50 m";
         }
-        ate = pcl_wgicp::computeAbsoluteTrajectoryError(*reference, m.poses, pcl_wgicp::AteAlignment::RIGID);
+        ate = pcl_wgicp::computeAbsoluteTrajectoryError(
+            *reference, m.poses, pcl_wgicp::AteAlignment::RIGID);
       }
       double pre = 0, inf = 0, aln = 0;
       std::size_t failed = 0;
@@ -323,16 +408,27 @@ main(int argc, char** argv)
         failed += r.converged ? 0 : 1;
       }
       const double k = static_cast<double>(m.odometry->getRecords().size());
-      std::printf("%-18s %6zu %9s %9s %9s %9s %10s %10s %8s %7.1f %7.1f %7.1f %7.1f%s\n", m.name.c_str(),
-                  m.poses.size(), formatValue(100.0 * st.mean, "%.2f").c_str(),
-                  formatValue(100.0 * st.median, "%.2f").c_str(), formatValue(sr.mean, "%.3f").c_str(),
-                  formatValue(sr.median, "%.3f").c_str(), formatValue(drift.translation_percent, "%.2f").c_str(),
-                  formatValue(drift.rotation_deg_per_100m, "%.2f").c_str(), formatValue(ate, "%.3f").c_str(),
-                  pre / k, inf / k, aln / k, (pre + inf + aln) / k,
-                  failed ? ("  (" + std::to_string(failed) + " not converged)").c_str() : "");
+      std::printf(
+          "%-18s %6zu %9s %9s %9s %9s %10s %10s %8s %7.1f %7.1f %7.1f %7.1f%s\n",
+          m.name.c_str(),
+          m.poses.size(),
+          formatValue(100.0 * st.mean, "%.2f").c_str(),
+          formatValue(100.0 * st.median, "%.2f").c_str(),
+          formatValue(sr.mean, "%.3f").c_str(),
+          formatValue(sr.median, "%.3f").c_str(),
+          formatValue(drift.translation_percent, "%.2f").c_str(),
+          formatValue(drift.rotation_deg_per_100m, "%.2f").c_str(),
+          formatValue(ate, "%.3f").c_str(),
+          pre / k,
+          inf / k,
+          aln / k,
+          (pre + inf + aln) / k,
+          failed ? ("  (" + std::to_string(failed) + " not converged)").c_str() : "");
     }
     if (reference)
-      std::printf("t_rel / r_rel: %s; RPE over consecutive frames; ATE after rigid alignment.\n", drift_label.c_str());
+      std::printf("t_rel / r_rel: %s; RPE over consecutive frames; ATE after rigid "
+                  "alignment.\n",
+                  drift_label.c_str());
     else
       std::printf("no reference poses: errors n/a (give -poses).\n");
 
@@ -342,27 +438,38 @@ main(int argc, char** argv)
       if (ec)
         failWith(out + ": cannot create folder (" + ec.message() + ")");
       for (const Method& m : methods) {
-        pcl_wgicp::io::saveOdometryPoses((fs::path(out) / (m.name + "_poses.txt")).string(),
-                                         m.odometry->getRecords());
-        // The same poses for evo & co.: TUM format, times from times.txt (else i * 0.1 s).
-        pcl_wgicp::io::saveTumPoses((fs::path(out) / (m.name + "_poses.tum")).string(), m.poses,
-                                    pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), m.poses.size()));
+        pcl_wgicp::io::saveOdometryPoses(
+            (fs::path(out) / (m.name + "_poses.txt")).string(),
+            m.odometry->getRecords());
+        // The same poses for evo & co.: TUM format, times from times.txt (else i * 0.1
+        // s).
+        pcl_wgicp::io::saveTumPoses(
+            (fs::path(out) / (m.name + "_poses.tum")).string(),
+            m.poses,
+            pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), m.poses.size()));
         pcl_wgicp::RelativePoseErrors rpe;
         if (reference)
           rpe = pcl_wgicp::computeRelativePoseErrors(*reference, m.poses);
-        pcl_wgicp::io::saveOdometryFramesCsv((fs::path(out) / (m.name + "_frames.csv")).string(),
-                                             m.odometry->getRecords(), file_names, ms_load,
-                                             reference ? &rpe : nullptr);
+        pcl_wgicp::io::saveOdometryFramesCsv(
+            (fs::path(out) / (m.name + "_frames.csv")).string(),
+            m.odometry->getRecords(),
+            file_names,
+            ms_load,
+            reference ? &rpe : nullptr);
       }
-      drawTrajectories((fs::path(out) / "trajectory.png").string(), methods, reference.get());
+      drawTrajectories(
+          (fs::path(out) / "trajectory.png").string(), methods, reference.get());
       std::printf("wrote %s: ", out.c_str());
       for (const Method& m : methods)
-        std::printf("%s_poses.txt %s_poses.tum %s_frames.csv ", m.name.c_str(), m.name.c_str(), m.name.c_str());
-      std::printf("trajectory.png (top view%s)\n", reference ? " and error per frame" : "");
+        std::printf("%s_poses.txt %s_poses.tum %s_frames.csv ",
+                    m.name.c_str(),
+                    m.name.c_str(),
+                    m.name.c_str());
+      std::printf("trajectory.png (top view%s)\n",
+                  reference ? " and error per frame" : "");
     }
     return 0;
-  }
-  catch (const std::exception& e) {
+  } catch (const std::exception& e) {
     failWith(e.what());
   }
 }

@@ -3,9 +3,10 @@
  *
  *   wgicp_simulate -out sim00 -frames 100 -trajectory $DATA/kitti_odometry_poses/00.txt
  *
- * Output: sim00/velodyne/NNNNNN.bin (float32 x y z intensity), sim00/labels/NNNNNN.label (uint8
- * per point: 0 static, 1 moving object), sim00/poses.txt (pose of frame i in frame 0's lidar
- * coordinates, exact), sim00/times.txt.
+ * Output: sim00/velodyne/NNNNNN.bin (float32 x y z intensity),
+ * sim00/labels/NNNNNN.label (uint8 per point: 0 static, 1 moving object),
+ * sim00/poses.txt (pose of frame i in frame 0's lidar coordinates, exact),
+ * sim00/times.txt.
  */
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/sim/lidar_simulator.h>
@@ -20,33 +21,39 @@
 #include <exception>
 #include <string>
 
-namespace {
+namespace
+{
 
 void
 printHelp(const char* program)
 {
-  std::printf(
-      "Usage: %s -out <folder> [options]\n"
-      "Simulates a street drive with an HDL-64E-like lidar and writes KITTI layout with exact poses.\n"
-      "  -out <folder>          output folder (created)\n"
-      "  -frames <n>            number of frames (default 100)\n"
-      "  -trajectory <file>     ego motion from KITTI ground truth (camera frame, 12 numbers a line);\n"
-      "                         default: a built-in smooth drive\n"
-      "  -calib <file>          KITTI calib.txt for the camera->lidar conversion (default: KITTI 00's Tr,\n"
-      "                         right for sequences 00-02)\n"
-      "  -lidar_frame           the -trajectory file already holds lidar poses (no conversion)\n"
-      "  -start <i>             first trajectory frame to use (default 0)\n"
-      "  -seed <s>              scene and noise seed (default 1)\n"
-      "  -azimuth_step <deg>    horizontal resolution (default 0.17; 0.5 or 1 for quick tests)\n"
-      "  -max_range <m>         maximum range (default 100)\n"
-      "  -noise <m>             range noise standard deviation (default 0.02)\n"
-      "  -dropout <p>           return dropout probability (default 0.02)\n"
-      "  -slope <s>             ground slope, rise per metre (default 0.02)\n"
-      "  -static                no moving cars or pedestrians\n"
-      "  -no_trees              no vegetation\n"
-      "  -threads <n>           OpenMP threads (default: all cores; output does not depend on it)\n"
-      "  -h                     this help\n",
-      program);
+  std::printf("Usage: %s -out <folder> [options]\n"
+              "Simulates a street drive with an HDL-64E-like lidar and writes KITTI "
+              "layout with exact poses.\n"
+              "  -out <folder>          output folder (created)\n"
+              "  -frames <n>            number of frames (default 100)\n"
+              "  -trajectory <file>     ego motion from KITTI ground truth (camera "
+              "frame, 12 numbers a line);\n"
+              "                         default: a built-in smooth drive\n"
+              "  -calib <file>          KITTI calib.txt for the camera->lidar "
+              "conversion (default: KITTI 00's Tr,\n"
+              "                         right for sequences 00-02)\n"
+              "  -lidar_frame           the -trajectory file already holds lidar poses "
+              "(no conversion)\n"
+              "  -start <i>             first trajectory frame to use (default 0)\n"
+              "  -seed <s>              scene and noise seed (default 1)\n"
+              "  -azimuth_step <deg>    horizontal resolution (default 0.17; 0.5 or 1 "
+              "for quick tests)\n"
+              "  -max_range <m>         maximum range (default 100)\n"
+              "  -noise <m>             range noise standard deviation (default 0.02)\n"
+              "  -dropout <p>           return dropout probability (default 0.02)\n"
+              "  -slope <s>             ground slope, rise per metre (default 0.02)\n"
+              "  -static                no moving cars or pedestrians\n"
+              "  -no_trees              no vegetation\n"
+              "  -threads <n>           OpenMP threads (default: all cores; output "
+              "does not depend on it)\n"
+              "  -h                     this help\n",
+              program);
 }
 
 void
@@ -54,8 +61,13 @@ showProgress(std::size_t done, std::size_t total, double seconds)
 {
   const int width = 40;
   const int filled = static_cast<int>(width * done / std::max<std::size_t>(total, 1));
-  std::fprintf(stderr, "\r[%s%s] %zu/%zu frames, %.1f s", std::string(filled, '#').c_str(),
-               std::string(width - filled, ' ').c_str(), done, total, seconds);
+  std::fprintf(stderr,
+               "\r[%s%s] %zu/%zu frames, %.1f s",
+               std::string(filled, '#').c_str(),
+               std::string(width - filled, ' ').c_str(),
+               done,
+               total,
+               seconds);
   if (done == total)
     std::fprintf(stderr, "\n");
   std::fflush(stderr);
@@ -74,7 +86,8 @@ failWith(const std::string& message)
 int
 main(int argc, char** argv)
 {
-  if (pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+  if (pcl::console::find_switch(argc, argv, "-h")
+      || pcl::console::find_switch(argc, argv, "--help")) {
     printHelp(argv[0]);
     return 0;
   }
@@ -90,10 +103,12 @@ main(int argc, char** argv)
     pcl::console::parse_argument(argc, argv, "-start", start);
     pcl::console::parse_argument(argc, argv, "-seed", seed);
     pcl::console::parse_argument(argc, argv, "-threads", threads);
-    pcl::console::parse_argument(argc, argv, "-azimuth_step", params.lidar.azimuth_step_deg);
+    pcl::console::parse_argument(
+        argc, argv, "-azimuth_step", params.lidar.azimuth_step_deg);
     pcl::console::parse_argument(argc, argv, "-max_range", params.lidar.max_range);
     pcl::console::parse_argument(argc, argv, "-noise", params.lidar.range_noise_stddev);
-    pcl::console::parse_argument(argc, argv, "-dropout", params.lidar.dropout_probability);
+    pcl::console::parse_argument(
+        argc, argv, "-dropout", params.lidar.dropout_probability);
     pcl::console::parse_argument(argc, argv, "-slope", params.scene.ground_slope);
     params.scene.dynamic_objects = !pcl::console::find_switch(argc, argv, "-static");
     params.scene.vegetation = !pcl::console::find_switch(argc, argv, "-no_trees");
@@ -102,13 +117,16 @@ main(int argc, char** argv)
       failWith("-frames must be at least 1");
     if (start < 0)
       failWith("-start must not be negative");
-    if (!(params.lidar.azimuth_step_deg >= 0.05 && params.lidar.azimuth_step_deg <= 10.0))
+    if (!(params.lidar.azimuth_step_deg >= 0.05
+          && params.lidar.azimuth_step_deg <= 10.0))
       failWith("-azimuth_step must be between 0.05 and 10 degrees");
     if (!(params.lidar.max_range > 5.0 && params.lidar.max_range <= 300.0))
       failWith("-max_range must be between 5 and 300 m");
-    if (!(params.lidar.range_noise_stddev >= 0.0 && params.lidar.range_noise_stddev < 1.0))
+    if (!(params.lidar.range_noise_stddev >= 0.0
+          && params.lidar.range_noise_stddev < 1.0))
       failWith("-noise must be in [0, 1) m");
-    if (!(params.lidar.dropout_probability >= 0.0 && params.lidar.dropout_probability < 1.0))
+    if (!(params.lidar.dropout_probability >= 0.0
+          && params.lidar.dropout_probability < 1.0))
       failWith("-dropout must be in [0, 1)");
     if (!(std::abs(params.scene.ground_slope) <= 0.2))
       failWith("-slope must be within +-0.2");
@@ -121,35 +139,50 @@ main(int argc, char** argv)
     if (trajectory.empty()) {
       path = pcl_wgicp::LidarSimulator::builtinPath(static_cast<std::size_t>(frames));
       std::printf("ego motion: built-in smooth drive\n");
-    }
-    else {
+    } else {
       pcl_wgicp::PoseVector poses = pcl_wgicp::loadKittiPoses(trajectory);
       if (!pcl::console::find_switch(argc, argv, "-lidar_frame"))
         poses = pcl_wgicp::cameraToLidarPoses(
-            poses, calib.empty() ? pcl_wgicp::kitti00VelodyneToCamera()
-                                 : pcl_wgicp::loadKittiCalibration(calib));
-      if (static_cast<std::size_t>(start) + static_cast<std::size_t>(frames) > poses.size())
-        failWith(trajectory + " has " + std::to_string(poses.size()) + " poses, fewer than -start " +
-                 std::to_string(start) + " + -frames " + std::to_string(frames));
+            poses,
+            calib.empty() ? pcl_wgicp::kitti00VelodyneToCamera()
+                          : pcl_wgicp::loadKittiCalibration(calib));
+      if (static_cast<std::size_t>(start) + static_cast<std::size_t>(frames)
+          > poses.size())
+        failWith(trajectory + " has " + std::to_string(poses.size())
+                 + " poses, fewer than -start " + std::to_string(start) + " + -frames "
+                 + std::to_string(frames));
       path.assign(poses.begin() + start, poses.begin() + start + frames);
-      std::printf("ego motion: %s frames %d..%d%s\n", trajectory.c_str(), start, start + frames - 1,
-                  calib.empty() && !pcl::console::find_switch(argc, argv, "-lidar_frame")
-                      ? " (camera->lidar with KITTI 00's Tr)" : "");
+      std::printf("ego motion: %s frames %d..%d%s\n",
+                  trajectory.c_str(),
+                  start,
+                  start + frames - 1,
+                  calib.empty()
+                          && !pcl::console::find_switch(argc, argv, "-lidar_frame")
+                      ? " (camera->lidar with KITTI 00's Tr)"
+                      : "");
     }
 
     const auto t0 = std::chrono::steady_clock::now();
     const pcl_wgicp::LidarSimulator simulator(path, params);
-    std::printf("scene: %zu static primitives, %zu moving objects; lidar: %d beams x %d columns\n",
-                simulator.getNumStaticPrimitives(), simulator.getNumMovingObjects(),
-                params.lidar.num_beams, params.lidar.numColumns());
-    pcl_wgicp::writeSimulatedSequence(simulator, out, [&](std::size_t done, std::size_t total) {
-      showProgress(done, total,
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    });
-    std::printf("wrote %d frames to %s (velodyne/, labels/, poses.txt, times.txt)\n", frames, out.c_str());
+    std::printf("scene: %zu static primitives, %zu moving objects; lidar: %d beams x "
+                "%d columns\n",
+                simulator.getNumStaticPrimitives(),
+                simulator.getNumMovingObjects(),
+                params.lidar.num_beams,
+                params.lidar.numColumns());
+    pcl_wgicp::writeSimulatedSequence(
+        simulator, out, [&](std::size_t done, std::size_t total) {
+          showProgress(
+              done,
+              total,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                  .count());
+        });
+    std::printf("wrote %d frames to %s (velodyne/, labels/, poses.txt, times.txt)\n",
+                frames,
+                out.c_str());
     return 0;
-  }
-  catch (const std::exception& e) {
+  } catch (const std::exception& e) {
     failWith(e.what());
   }
 }

@@ -1,14 +1,16 @@
 /*
- * wgicp_train — train the weight network end to end through the differentiable registration.
+ * wgicp_train — train the weight network end to end through the differentiable
+ * registration.
  *
  *   wgicp_train -data ../shared/data -out models/wgicp_default.wgnn -log train.csv
  *
  * Training pairs (t, t + s), s in {1, 2, 3}, come from the real scans of
- * <data>/kitti_raw_0005_even (frames [0, 44) with their reference poses) and from simulated
- * drives with exact poses (seeds 101-104 on KITTI trajectory 00); validation uses real frames
- * [44, 55) and a simulated drive with seed 201 on trajectory 02. Real frames [55, 77) and the
- * drives with seeds 301-303 are never seen: wgicp_evaluate reports on them (docs/RESULTS.md).
- * Without the data folder the training uses simulated drives on the built-in path only.
+ * <data>/kitti_raw_0005_even (frames [0, 44) with their reference poses) and from
+ * simulated drives with exact poses (seeds 101-104 on KITTI trajectory 00); validation
+ * uses real frames [44, 55) and a simulated drive with seed 201 on trajectory 02. Real
+ * frames [55, 77) and the drives with seeds 301-303 are never seen: wgicp_evaluate
+ * reports on them (docs/RESULTS.md). Without the data folder the training uses
+ * simulated drives on the built-in path only.
  */
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
@@ -30,7 +32,8 @@
 #include <string>
 #include <vector>
 
-namespace {
+namespace
+{
 
 void
 printHelp(const char* program)
@@ -40,11 +43,13 @@ printHelp(const char* program)
       "Trains the per-point weight network through the differentiable registration.\n"
       "  -out <file>           model file to write (the best validation epoch)\n"
       "  -log <file.csv>       per-epoch log (default: <out>.csv)\n"
-      "  -data <folder>        data folder (default $PCL_WGICP_DATA_DIR, else ../shared/data);\n"
+      "  -data <folder>        data folder (default $PCL_WGICP_DATA_DIR, else "
+      "../shared/data);\n"
       "                        absent: simulated drives on the built-in path only\n"
       "  -no_real              do not use the real scans\n"
       "  -sim_train <n>        simulated training drives, at most 4 (default 4)\n"
-      "  -sim_frames <n>       frames per simulated drive (default: the splits', 40 and 30)\n"
+      "  -sim_frames <n>       frames per simulated drive (default: the splits', 40 "
+      "and 30)\n"
       "  -azimuth_step <deg>   simulated lidar resolution (default 0.17)\n"
       "  -voxel <m>            voxel size (default 0.5)\n"
       "  -epochs <n>           at most this many epochs (default 60)\n"
@@ -52,19 +57,24 @@ printHelp(const char* program)
       "  -batch <n>            pairs per Adam step (default 8)\n"
       "  -lr <a>               Adam learning rate (default 3e-3)\n"
       "  -patience <n>         early stopping patience in epochs (default 8)\n"
-      "  -decay <n>            halve the learning rate after n epochs without progress (default 3)\n"
+      "  -decay <n>            halve the learning rate after n epochs without progress "
+      "(default 3)\n"
       "  -minutes <m>          wall-time budget (default 45)\n"
       "  -kd <k>               soft correspondences (default 3)\n"
-      "  -ratios <r1,r2,..>    hard rejection ratios drawn per pair, on top of the soft\n"
-      "                        rejection (default 0: the soft rejection only; validation\n"
+      "  -ratios <r1,r2,..>    hard rejection ratios drawn per pair, on top of the "
+      "soft\n"
+      "                        rejection (default 0: the soft rejection only; "
+      "validation\n"
       "                        averages them)\n"
-      "  -real_repeat <n>      draw the real training pairs n times as often (default 1)\n"
+      "  -real_repeat <n>      draw the real training pairs n times as often (default "
+      "1)\n"
       "  -tau <m>              soft-correspondence scale (default 0.5)\n"
       "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
       "  -seed <s>             pair order and augmentation seed (default 1)\n"
       "  -init_seed <s>        network initialisation seed (default 1)\n"
       "  -no_augment           no rotation, dropout or range noise\n"
-      "  -threads <n>          threads (default: all cores; the model does not depend on it)\n"
+      "  -threads <n>          threads (default: all cores; the model does not depend "
+      "on it)\n"
       "  -h                    this help\n",
       program);
 }
@@ -82,7 +92,8 @@ failWith(const std::string& message)
 int
 main(int argc, char** argv)
 {
-  if (pcl::console::find_switch(argc, argv, "-h") || pcl::console::find_switch(argc, argv, "--help")) {
+  if (pcl::console::find_switch(argc, argv, "-h")
+      || pcl::console::find_switch(argc, argv, "--help")) {
     printHelp(argv[0]);
     return 0;
   }
@@ -106,7 +117,8 @@ main(int argc, char** argv)
     pcl::console::parse_argument(argc, argv, "-sim_train", sim_train);
     pcl::console::parse_argument(argc, argv, "-real_repeat", real_repeat);
     pcl::console::parse_argument(argc, argv, "-sim_frames", sim_frames);
-    pcl::console::parse_argument(argc, argv, "-azimuth_step", sim.lidar.azimuth_step_deg);
+    pcl::console::parse_argument(
+        argc, argv, "-azimuth_step", sim.lidar.azimuth_step_deg);
     pcl::console::parse_argument(argc, argv, "-voxel", voxel);
     pcl::console::parse_argument(argc, argv, "-epochs", options.epochs);
     pcl::console::parse_argument(argc, argv, "-pairs", options.pairs_per_epoch);
@@ -121,7 +133,8 @@ main(int argc, char** argv)
     if (pcl::console::parse_x_arguments(argc, argv, "-ratios", ratios) > 0)
       options.rejection_ratios = ratios;
     pcl::console::parse_argument(argc, argv, "-tau", options.soft_scale);
-    pcl::console::parse_argument(argc, argv, "-max_corr", options.max_correspondence_distance);
+    pcl::console::parse_argument(
+        argc, argv, "-max_corr", options.max_correspondence_distance);
     pcl::console::parse_argument(argc, argv, "-seed", seed);
     pcl::console::parse_argument(argc, argv, "-init_seed", init_seed);
     pcl::console::parse_argument(argc, argv, "-threads", threads);
@@ -141,7 +154,8 @@ main(int argc, char** argv)
       failWith("-voxel must be between 0.05 and 5 m");
     if (options.epochs < 0 || options.pairs_per_epoch < 0 || options.batch_size < 1
         || options.patience < 1 || options.decay_patience < 0)
-      failWith("-epochs, -pairs and -decay must not be negative, -batch and -patience at least 1");
+      failWith("-epochs, -pairs and -decay must not be negative, -batch and -patience "
+               "at least 1");
     if (!(options.learning_rate > 0.0 && options.learning_rate < 1.0))
       failWith("-lr must be in (0, 1)");
     if (options.soft_correspondences < 1 || options.soft_correspondences > 10)
@@ -173,7 +187,8 @@ main(int argc, char** argv)
     // --- data ---
     const auto t0 = std::chrono::steady_clock::now();
     const auto seconds = [&t0] {
-      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+          .count();
     };
     const pcl_wgicp::train::DataSplits splits;
     const bool have_data = pcl_wgicp::train::isDataDirectory(data);
@@ -187,31 +202,42 @@ main(int argc, char** argv)
     if (have_data && use_real) {
       std::printf("loading real scans %s ...\n", real.c_str());
       auto train_seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::loadRealSequence(real, real + "/poses_reference.txt",
-                                             splits.real_train_first, splits.real_train_last, voxel));
+          pcl_wgicp::train::loadRealSequence(real,
+                                             real + "/poses_reference.txt",
+                                             splits.real_train_first,
+                                             splits.real_train_last,
+                                             voxel));
       auto val_seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::loadRealSequence(real, real + "/poses_reference.txt",
+          pcl_wgicp::train::loadRealSequence(real,
+                                             real + "/poses_reference.txt",
                                              splits.real_validation_first,
-                                             splits.real_validation_last, voxel));
+                                             splits.real_validation_last,
+                                             voxel));
       std::printf("  train %s (%zu frames, %zu points in the first), validation %s\n",
-                  train_seq->name.c_str(), train_seq->clouds.size(), train_seq->clouds[0]->size(),
+                  train_seq->name.c_str(),
+                  train_seq->clouds.size(),
+                  train_seq->clouds[0]->size(),
                   val_seq->name.c_str());
-      provenance << "real kitti_raw_0005_even train " << train_seq->name << " (x" << real_repeat
-                 << ") val " << val_seq->name << "; ";
-      for (int r = 0; r < real_repeat; ++r) // oversampled: one real drive against four simulated
+      provenance << "real kitti_raw_0005_even train " << train_seq->name << " (x"
+                 << real_repeat << ") val " << val_seq->name << "; ";
+      for (int r = 0; r < real_repeat;
+           ++r) // oversampled: one real drive against four simulated
         trainer.addTrainingSequence(train_seq);
       trainer.addValidationSequence(val_seq);
       validation_names.push_back(val_seq->name);
     }
     const std::string data_for_sim = have_data ? data : std::string();
     for (int i = 0; i < sim_train; ++i) {
-      pcl_wgicp::train::SimulatedDrive drive = splits.sim_train[static_cast<std::size_t>(i)];
+      pcl_wgicp::train::SimulatedDrive drive
+          = splits.sim_train[static_cast<std::size_t>(i)];
       if (sim_frames > 0)
         drive.frames = static_cast<std::size_t>(sim_frames);
       auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
           pcl_wgicp::train::simulateDrive(drive, data_for_sim, sim, voxel));
       std::printf("  simulated train %s (%zu points in the first frame), %.0f s\n",
-                  seq->name.c_str(), seq->clouds[0]->size(), seconds());
+                  seq->name.c_str(),
+                  seq->clouds[0]->size(),
+                  seconds());
       provenance << "train " << seq->name << "; ";
       trainer.addTrainingSequence(seq);
     }
@@ -227,7 +253,9 @@ main(int argc, char** argv)
     }
     if (trainer.numTrainingPairs() == 0)
       failWith("no training pairs (use the real scans or -sim_train >= 1)");
-    std::printf("%zu training pairs; data ready in %.0f s\n", trainer.numTrainingPairs(), seconds());
+    std::printf("%zu training pairs; data ready in %.0f s\n",
+                trainer.numTrainingPairs(),
+                seconds());
 
     // --- network ---
     pcl_wgicp::core::WeightNetwork<float> network;
@@ -239,63 +267,101 @@ main(int argc, char** argv)
 
     // --- training ---
     std::ofstream csv(log);
-    csv << "epoch,train_loss,train_pairs,skipped_not_converged,skipped_no_gradient,skipped_failed,"
-           "val_loss,val_rpe_t_cm,val_rpe_r_deg,val_pairs,val_failed,best,learning_rate,seconds\n";
+    csv << "epoch,train_loss,train_pairs,skipped_not_converged,skipped_no_gradient,"
+           "skipped_failed,"
+           "val_loss,val_rpe_t_cm,val_rpe_r_deg,val_pairs,val_failed,best,learning_"
+           "rate,seconds\n";
     const auto on_epoch = [&](const pcl_wgicp::train::EpochRecord& r) {
       std::fprintf(stderr, "\r%80s\r", "");
-      std::printf("epoch %2d  train loss %.5f (%d pairs; skipped %d not converged, %d no gradient, "
-                  "%d failed)  val loss %.5f  RPE %.2f cm %.3f deg (%d/%d failed)%s  %.0f s\n",
-                  r.epoch, r.train_loss, r.train_pairs, r.skipped_not_converged,
-                  r.skipped_no_gradient, r.skipped_failed, r.validation.loss,
-                  100.0 * r.validation.translation_error, r.validation.rotation_error,
-                  r.validation.failed, r.validation.pairs, r.best ? "  *best*" : "", r.seconds);
+      std::printf(
+          "epoch %2d  train loss %.5f (%d pairs; skipped %d not converged, %d no "
+          "gradient, "
+          "%d failed)  val loss %.5f  RPE %.2f cm %.3f deg (%d/%d failed)%s  %.0f s\n",
+          r.epoch,
+          r.train_loss,
+          r.train_pairs,
+          r.skipped_not_converged,
+          r.skipped_no_gradient,
+          r.skipped_failed,
+          r.validation.loss,
+          100.0 * r.validation.translation_error,
+          r.validation.rotation_error,
+          r.validation.failed,
+          r.validation.pairs,
+          r.best ? "  *best*" : "",
+          r.seconds);
       for (std::size_t k = 0; k < r.validation.sequence_translation_error.size(); ++k)
-        std::printf("    %s: %.3f cm\n", validation_names[k].c_str(),
+        std::printf("    %s: %.3f cm\n",
+                    validation_names[k].c_str(),
                     100.0 * r.validation.sequence_translation_error[k]);
       std::fflush(stdout);
       char line[512];
-      std::snprintf(line, sizeof line, "%d,%.7f,%d,%d,%d,%d,%.7f,%.5f,%.6f,%d,%d,%d,%.3g,%.1f\n", r.epoch,
-                    r.train_loss, r.train_pairs, r.skipped_not_converged, r.skipped_no_gradient,
-                    r.skipped_failed, r.validation.loss, 100.0 * r.validation.translation_error,
-                    r.validation.rotation_error, r.validation.pairs, r.validation.failed,
-                    r.best ? 1 : 0, r.learning_rate, r.seconds);
+      std::snprintf(line,
+                    sizeof line,
+                    "%d,%.7f,%d,%d,%d,%d,%.7f,%.5f,%.6f,%d,%d,%d,%.3g,%.1f\n",
+                    r.epoch,
+                    r.train_loss,
+                    r.train_pairs,
+                    r.skipped_not_converged,
+                    r.skipped_no_gradient,
+                    r.skipped_failed,
+                    r.validation.loss,
+                    100.0 * r.validation.translation_error,
+                    r.validation.rotation_error,
+                    r.validation.pairs,
+                    r.validation.failed,
+                    r.best ? 1 : 0,
+                    r.learning_rate,
+                    r.seconds);
       csv << line << std::flush;
     };
     const auto on_pair = [&](int done, int total, double loss) {
       if (done % 5 == 0 || done == total)
-        std::fprintf(stderr, "\r  pair %d/%d  running loss %.5f  %.0f s   ", done, total, loss,
+        std::fprintf(stderr,
+                     "\r  pair %d/%d  running loss %.5f  %.0f s   ",
+                     done,
+                     total,
+                     loss,
                      seconds());
     };
     const pcl_wgicp::train::ValidationResult plain = trainer.validate(nullptr);
-    std::printf("plain GICP (all weights 1) on validation: loss %.5f  RPE %.2f cm %.3f deg "
-                "(%d/%d failed)\n",
-                plain.loss, 100.0 * plain.translation_error, plain.rotation_error, plain.failed,
-                plain.pairs);
+    std::printf(
+        "plain GICP (all weights 1) on validation: loss %.5f  RPE %.2f cm %.3f deg "
+        "(%d/%d failed)\n",
+        plain.loss,
+        100.0 * plain.translation_error,
+        plain.rotation_error,
+        plain.failed,
+        plain.pairs);
     for (std::size_t k = 0; k < plain.sequence_translation_error.size(); ++k)
-      std::printf("    %s: %.3f cm\n", validation_names[k].c_str(),
+      std::printf("    %s: %.3f cm\n",
+                  validation_names[k].c_str(),
                   100.0 * plain.sequence_translation_error[k]);
     const auto history = trainer.train(network, on_epoch, on_pair);
 
     // --- model ---
     const auto& last = history.back();
     std::ostringstream description;
-    description << "pcl_wgicp weight network trained by wgicp_train: " << provenance.str()
-                << "voxel " << voxel << " m, k_d " << options.soft_correspondences << ", tau "
-                << options.soft_scale << " m, max_corr " << options.max_correspondence_distance
-                << " m, lr " << options.learning_rate << ", batch " << options.batch_size
+    description << "pcl_wgicp weight network trained by wgicp_train: "
+                << provenance.str() << "voxel " << voxel << " m, k_d "
+                << options.soft_correspondences << ", tau " << options.soft_scale
+                << " m, max_corr " << options.max_correspondence_distance << " m, lr "
+                << options.learning_rate << ", batch " << options.batch_size
                 << ", rejection ratios";
     for (const double r : options.rejection_ratios)
       description << " " << r;
-    description << ", seed " << seed << ", init_seed " << init_seed << ", " << history.size() - 1
-                << " epochs, " << static_cast<int>(last.seconds) << " s";
+    description << ", seed " << seed << ", init_seed " << init_seed << ", "
+                << history.size() - 1 << " epochs, " << static_cast<int>(last.seconds)
+                << " s";
     const pcl_wgicp::core::Model model = pcl_wgicp::core::makeModel(
         network, pcl_wgicp::core::pointFeatureNames(false), description.str());
     pcl_wgicp::core::saveModel(model, out);
-    std::printf("wrote %s (best validation epoch), log %s, %.0f s in all\n", out.c_str(),
-                log.c_str(), seconds());
+    std::printf("wrote %s (best validation epoch), log %s, %.0f s in all\n",
+                out.c_str(),
+                log.c_str(),
+                seconds());
     return 0;
-  }
-  catch (const std::exception& e) {
+  } catch (const std::exception& e) {
     failWith(e.what());
   }
 }

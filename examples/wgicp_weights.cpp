@@ -17,8 +17,8 @@
  * drawn in increasing weight so high weights lie on top, and a numbered colour bar.
  * Points whose weight is not finite are left out of the picture.
  */
-#include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/io/plot_scatter.h>
 #include <pcl_wgicp/io/sequence.h>
@@ -149,7 +149,8 @@ drawTopView(const std::string& path, const WeightCloud& cloud, const std::string
   plot.setLabels(title, "x (m)", "y (m)", "registration weight");
   plot.setPoints(x, y, w);
   plot.setValueRange(0.0, 1.0);
-  // 900 wide; as tall as the cloud's footprint needs (one scale for x and y), 400 to 1100.
+  // 900 wide; as tall as the cloud's footprint needs (one scale for x and y), 400 to
+  // 1100.
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
   for (std::size_t i = 0; i < x.size(); ++i)
     if (std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(w[i])) {
@@ -158,7 +159,8 @@ drawTopView(const std::string& path, const WeightCloud& cloud, const std::string
     }
   const double aspect = x1 > x0 && y1 > y0 ? (y1 - y0) / (x1 - x0) : 1.0;
   const int map_width = 900 - 70 - 96; // the axes' left margin and the colour bar
-  plot.save(path, 900, static_cast<int>(std::clamp(map_width * aspect, 316.0, 1016.0)) + 84);
+  plot.save(
+      path, 900, static_cast<int>(std::clamp(map_width * aspect, 316.0, 1016.0)) + 84);
 }
 
 } // namespace
@@ -194,9 +196,12 @@ main(int argc, char** argv)
       failWith("-k must be in 3..1000, -threads >= 0");
     if (!picture.empty()) { // fail before the work, not after it
       std::string ext = std::filesystem::path(picture).extension().string();
-      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
+        return std::tolower(c);
+      });
       if (ext != ".png" && ext != ".svg" && ext != ".pdf")
-        failWith(picture + ": unknown picture format '" + ext + "' (use .png, .svg or .pdf)");
+        failWith(picture + ": unknown picture format '" + ext
+                 + "' (use .png, .svg or .pdf)");
     }
     if (argv[1][0] == '-')
       failWith("the first argument must be the input cloud (see -h)");

@@ -26,12 +26,15 @@ modelSearchDirectories()
   if (const char* env = std::getenv("PCL_WGICP_MODEL_DIR"))
     if (*env)
       dirs.emplace_back(env);
-  // A relocated install (another prefix, an extracted package): the models next to this library.
+  // A relocated install (another prefix, an extracted package): the models next to this
+  // library.
   namespace fs = std::filesystem;
   Dl_info info;
-  if (::dladdr(reinterpret_cast<void*>(&modelSearchDirectories), &info) && info.dli_fname) {
+  if (::dladdr(reinterpret_cast<void*>(&modelSearchDirectories), &info)
+      && info.dli_fname) {
     std::error_code ec;
-    const fs::path here = fs::path(info.dli_fname).parent_path() / PCL_WGICP_LIB_TO_MODEL_DIR;
+    const fs::path here
+        = fs::path(info.dli_fname).parent_path() / PCL_WGICP_LIB_TO_MODEL_DIR;
     if (fs::is_directory(here, ec)
         && !fs::equivalent(here, fs::path(PCL_WGICP_MODEL_INSTALL_DIR), ec))
       dirs.emplace_back(fs::weakly_canonical(here, ec).string());

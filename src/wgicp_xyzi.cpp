@@ -2,5 +2,7 @@
 #define PCL_WGICP_COMPILING_INSTANTIATIONS
 #include <pcl_wgicp/wgicp.h>
 
-template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, float>;
-template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, double>;
+template class pcl_wgicp::
+    WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, float>;
+template class pcl_wgicp::
+    WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, double>;

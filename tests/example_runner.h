@@ -1,4 +1,5 @@
-// Running the example programs from tests: they are found next to the test in the build tree
+// Running the example programs from tests: they are found next to the test in the build
+// tree
 // (../examples/), or in $PCL_WGICP_EXAMPLES_DIR; tests skip when a program is absent.
 #pragma once
 
@@ -15,7 +16,8 @@
 #include <string>
 #include <vector>
 
-namespace pcl_wgicp_test {
+namespace pcl_wgicp_test
+{
 
 /** The folder holding the example programs. */
 inline std::filesystem::path
@@ -24,16 +26,18 @@ examplesDir()
   if (const char* env = std::getenv("PCL_WGICP_EXAMPLES_DIR"))
     return env;
   std::error_code ec;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const std::filesystem::path self
+      = std::filesystem::read_symlink("/proc/self/exe", ec);
   return ec ? std::filesystem::path() : self.parent_path().parent_path() / "examples";
 }
 
 /** Skip the test (with the path) when the example program was not built. */
-#define PCL_WGICP_REQUIRE_EXAMPLE(name)                                                        \
-  do {                                                                                         \
-    if (!std::filesystem::exists(pcl_wgicp_test::examplesDir() / (name)))                      \
-      GTEST_SKIP() << "example program not built: " << (pcl_wgicp_test::examplesDir() / (name)) \
-                   << " (build the examples or set PCL_WGICP_EXAMPLES_DIR)";                   \
+#define PCL_WGICP_REQUIRE_EXAMPLE(name)                                                \
+  do {                                                                                 \
+    if (!std::filesystem::exists(pcl_wgicp_test::examplesDir() / (name)))              \
+      GTEST_SKIP() << "example program not built: "                                    \
+                   << (pcl_wgicp_test::examplesDir() / (name))                         \
+                   << " (build the examples or set PCL_WGICP_EXAMPLES_DIR)";           \
   } while (0)
 
 struct ProgramRun {
@@ -63,22 +67,24 @@ runExample(const std::string& name, const std::vector<std::string>& args)
 }
 
 /** A fresh temporary folder per test, removed afterwards. */
-class TempDir {
+class TempDir
+{
 public:
   explicit TempDir(const std::string& prefix = "pcl_wgicp_ex_")
   {
     const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-    path_ = std::filesystem::temp_directory_path() /
-            (prefix + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    path_ = std::filesystem::temp_directory_path()
+            / (prefix + std::string(info->name()) + "_" + std::to_string(::getpid()));
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }
-  ~TempDir() { std::filesystem::remove_all(path_); }
+  ~TempDir()
+  {
+    std::filesystem::remove_all(path_);
+  }
   TempDir(const TempDir&) = delete;
-  TempDir&
-  operator=(const TempDir&) = delete;
-  std::string
-  operator/(const std::string& name) const
+  TempDir& operator=(const TempDir&) = delete;
+  std::string operator/(const std::string& name) const
   {
     return (path_ / name).string();
   }
@@ -105,7 +111,8 @@ lastLine(const std::string& output)
   std::string s = output;
   while (!s.empty() && s.back() == '\n')
     s.pop_back();
-  return s.substr(s.find_last_of('\n') == std::string::npos ? 0 : s.find_last_of('\n') + 1);
+  return s.substr(s.find_last_of('\n') == std::string::npos ? 0
+                                                            : s.find_last_of('\n') + 1);
 }
 
 /** Whether the output is exactly one line (an optional trailing newline allowed). */

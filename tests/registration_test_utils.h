@@ -11,7 +11,8 @@
 #include <fstream>
 #include <string>
 
-namespace pcl_wgicp_test {
+namespace pcl_wgicp_test
+{
 
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr
@@ -59,7 +60,8 @@ translationError(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B)
 inline double
 rotationErrorDeg(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B)
 {
-  const Eigen::Matrix3d dR = A.topLeftCorner<3, 3>().transpose() * B.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d dR
+      = A.topLeftCorner<3, 3>().transpose() * B.topLeftCorner<3, 3>();
   const double c = std::max(-1.0, std::min(1.0, 0.5 * (dR.trace() - 1.0)));
   return std::acos(c) * 180.0 / M_PI;
 }
@@ -70,10 +72,11 @@ makePose(double yaw_deg, double pitch_deg, double roll_deg, const Eigen::Vector3
 {
   const double d = M_PI / 180.0;
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(yaw_deg * d, Eigen::Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(pitch_deg * d, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(roll_deg * d, Eigen::Vector3d::UnitX()))
-                                .toRotationMatrix();
+  T.topLeftCorner<3, 3>()
+      = (Eigen::AngleAxisd(yaw_deg * d, Eigen::Vector3d::UnitZ())
+         * Eigen::AngleAxisd(pitch_deg * d, Eigen::Vector3d::UnitY())
+         * Eigen::AngleAxisd(roll_deg * d, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
   T.topRightCorner<3, 1>() = t;
   return T;
 }

@@ -10,10 +10,11 @@
 #include <random>
 #include <vector>
 
-namespace pcl_wgicp_test {
+namespace pcl_wgicp_test
+{
 
 struct SyntheticScan {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{ new pcl::PointCloud<pcl::PointXYZ> };
   std::vector<char> is_car; ///< 1 for points on the moving box
 };
 
@@ -45,23 +46,35 @@ makeStreetScan(unsigned seed,
     add(Eigen::Vector3d(x, y, 0.02 * x), false);
     add(Eigen::Vector3d(12.0, -12 + 24 * u(rng), 4 * u(rng)), false);
     add(Eigen::Vector3d(-12 + 24 * u(rng), 12.0, 4 * u(rng)), false);
-    add(Eigen::Vector3d(-12.0 + 0.3 * std::sin(3 * u(rng)), -12 + 24 * u(rng), 4 * u(rng)),
+    add(Eigen::Vector3d(
+            -12.0 + 0.3 * std::sin(3 * u(rng)), -12 + 24 * u(rng), 4 * u(rng)),
         false);
   }
   for (int k = 0; k < points_per_surface / 5; ++k) {
     const double a = 2 * M_PI * u(rng);
-    add(Eigen::Vector3d(4 + 0.15 * std::cos(a), 5 + 0.15 * std::sin(a), 5 * u(rng)), false);
+    add(Eigen::Vector3d(4 + 0.15 * std::cos(a), 5 + 0.15 * std::sin(a), 5 * u(rng)),
+        false);
   }
   // The car: a 4 x 2 x 1.5 m box, all faces but the bottom.
   const Eigen::Vector3d c = Eigen::Vector3d(-2.0, -4.0, 0.75) + car_offset;
   for (int k = 0; k < points_per_surface; ++k) {
     const double a = u(rng), b = u(rng);
     switch (k % 5) {
-    case 0: add(c + Eigen::Vector3d(-2 + 4 * a, -1 + 2 * b, 0.75), true); break;
-    case 1: add(c + Eigen::Vector3d(-2 + 4 * a, -1.0, -0.75 + 1.5 * b), true); break;
-    case 2: add(c + Eigen::Vector3d(-2 + 4 * a, 1.0, -0.75 + 1.5 * b), true); break;
-    case 3: add(c + Eigen::Vector3d(-2.0, -1 + 2 * a, -0.75 + 1.5 * b), true); break;
-    default: add(c + Eigen::Vector3d(2.0, -1 + 2 * a, -0.75 + 1.5 * b), true); break;
+    case 0:
+      add(c + Eigen::Vector3d(-2 + 4 * a, -1 + 2 * b, 0.75), true);
+      break;
+    case 1:
+      add(c + Eigen::Vector3d(-2 + 4 * a, -1.0, -0.75 + 1.5 * b), true);
+      break;
+    case 2:
+      add(c + Eigen::Vector3d(-2 + 4 * a, 1.0, -0.75 + 1.5 * b), true);
+      break;
+    case 3:
+      add(c + Eigen::Vector3d(-2.0, -1 + 2 * a, -0.75 + 1.5 * b), true);
+      break;
+    default:
+      add(c + Eigen::Vector3d(2.0, -1 + 2 * a, -0.75 + 1.5 * b), true);
+      break;
     }
   }
   return scan;

@@ -26,7 +26,8 @@ TEST(Common, AnglesRoundTrip)
   EXPECT_DOUBLE_EQ(core::degToRad(180.0), M_PI);
   EXPECT_DOUBLE_EQ(core::radToDeg(M_PI / 2.0), 90.0);
   EXPECT_NEAR(core::radToDeg(core::degToRad(0.123)), 0.123, 1e-15);
-  static_assert(core::degToRad(90.0) > 1.57 && core::degToRad(90.0) < 1.58, "constexpr");
+  static_assert(core::degToRad(90.0) > 1.57 && core::degToRad(90.0) < 1.58,
+                "constexpr");
 }
 
 TEST(Common, VoxelDownsampleAveragesOneVoxel)
@@ -65,8 +66,7 @@ TEST(Common, ConsoleLevelIsRestoredOnEveryExit)
   try {
     common::ScopedConsoleLevel quiet(pcl::console::L_DEBUG);
     throw 1;
-  }
-  catch (int) {
+  } catch (int) {
   }
   EXPECT_EQ(pcl::console::getVerbosityLevel(), before);
 }

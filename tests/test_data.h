@@ -5,9 +5,11 @@
 #include <filesystem>
 #include <string>
 
-namespace pcl_wgicp_test {
+namespace pcl_wgicp_test
+{
 
-/** \brief Data folder: $PCL_WGICP_DATA_DIR if set, else the configured CMake cache value. */
+/** \brief Data folder: $PCL_WGICP_DATA_DIR if set, else the configured CMake cache
+ * value. */
 inline std::filesystem::path
 dataDir()
 {
@@ -30,5 +32,5 @@ dataPath(const std::string& relative)
   do {                                                                                 \
     if (!std::filesystem::exists(pcl_wgicp_test::dataPath(relative)))                  \
       GTEST_SKIP() << "test data not found: " << pcl_wgicp_test::dataPath(relative)    \
-                   << " (set PCL_WGICP_DATA_DIR or the CMake cache variable)";        \
+                   << " (set PCL_WGICP_DATA_DIR or the CMake cache variable)";         \
   } while (0)

@@ -1,5 +1,6 @@
-// End-to-end runs of examples/wgicp_train and examples/wgicp_evaluate on tiny simulated data
-// (no data folder needed): clear one-line errors, a model that loads, the results files.
+// End-to-end runs of examples/wgicp_train and examples/wgicp_evaluate on tiny simulated
+// data (no data folder needed): clear one-line errors, a model that loads, the results
+// files.
 #include "example_runner.h"
 
 #include <pcl_wgicp/core/model_io.h>
@@ -18,20 +19,24 @@ using pcl_wgicp_test::readLines;
 using pcl_wgicp_test::runExample;
 using pcl_wgicp_test::TempDir;
 
-TEST (ExampleTraining, TrainHelpAndBadInput)
+TEST(ExampleTraining, TrainHelpAndBadInput)
 {
   PCL_WGICP_REQUIRE_EXAMPLE("wgicp_train");
-  const ProgramRun help = runExample("wgicp_train", {"-h"});
+  const ProgramRun help = runExample("wgicp_train", { "-h" });
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.output.find("-ratios"), std::string::npos);
   const ProgramRun no_out = runExample("wgicp_train", {});
   EXPECT_EQ(no_out.status, 1);
   EXPECT_TRUE(isOneLine(no_out.output)) << no_out.output;
-  EXPECT_EQ(lastLine(no_out.output), "wgicp_train: -out <model.wgnn> is required (-h for help)");
+  EXPECT_EQ(lastLine(no_out.output),
+            "wgicp_train: -out <model.wgnn> is required (-h for help)");
   TempDir dir;
-  for (const auto& bad : std::vector<std::vector<std::string>>{
-           {"-lr", "-1"}, {"-ratios", "0,1.5"}, {"-voxel", "0"}, {"-sim_train", "9"}, {"-batch", "0"}}) {
-    std::vector<std::string> args = {"-out", dir / "m.wgnn"};
+  for (const auto& bad : std::vector<std::vector<std::string>>{ { "-lr", "-1" },
+                                                                { "-ratios", "0,1.5" },
+                                                                { "-voxel", "0" },
+                                                                { "-sim_train", "9" },
+                                                                { "-batch", "0" } }) {
+    std::vector<std::string> args = { "-out", dir / "m.wgnn" };
     args.insert(args.end(), bad.begin(), bad.end());
     const ProgramRun run = runExample("wgicp_train", args);
     EXPECT_EQ(run.status, 1) << bad[0];
@@ -39,23 +44,40 @@ TEST (ExampleTraining, TrainHelpAndBadInput)
     EXPECT_EQ(run.output.rfind("wgicp_train: ", 0), 0u) << run.output;
     EXPECT_NE(run.output.find(bad[0]), std::string::npos) << run.output;
   }
-  const ProgramRun unwritable = runExample("wgicp_train", {"-out", dir / "no/such/dir/m.wgnn"});
+  const ProgramRun unwritable
+      = runExample("wgicp_train", { "-out", dir / "no/such/dir/m.wgnn" });
   EXPECT_EQ(unwritable.status, 1);
-  EXPECT_NE(lastLine(unwritable.output).find("cannot write the log"), std::string::npos);
+  EXPECT_NE(lastLine(unwritable.output).find("cannot write the log"),
+            std::string::npos);
 }
 
-TEST (ExampleTraining, TinyTrainThenEvaluate)
+TEST(ExampleTraining, TinyTrainThenEvaluate)
 {
   PCL_WGICP_REQUIRE_EXAMPLE("wgicp_train");
   PCL_WGICP_REQUIRE_EXAMPLE("wgicp_evaluate");
   TempDir dir;
   const std::string model = dir / "tiny.wgnn";
-  const ProgramRun train = runExample(
-      "wgicp_train", {"-out", model, "-data", dir / "no_data", "-sim_train", "1", "-sim_frames", "4",
-                      "-azimuth_step", "2", "-epochs", "1", "-pairs", "3", "-threads", "2"});
+  const ProgramRun train = runExample("wgicp_train",
+                                      { "-out",
+                                        model,
+                                        "-data",
+                                        dir / "no_data",
+                                        "-sim_train",
+                                        "1",
+                                        "-sim_frames",
+                                        "4",
+                                        "-azimuth_step",
+                                        "2",
+                                        "-epochs",
+                                        "1",
+                                        "-pairs",
+                                        "3",
+                                        "-threads",
+                                        "2" });
   ASSERT_EQ(train.status, 0) << train.output;
   EXPECT_NE(train.output.find("no data folder"), std::string::npos);
-  EXPECT_NE(train.output.find("plain GICP (all weights 1) on validation"), std::string::npos);
+  EXPECT_NE(train.output.find("plain GICP (all weights 1) on validation"),
+            std::string::npos);
   pcl_wgicp::core::Model m;
   ASSERT_NO_THROW(m = pcl_wgicp::core::loadModel(model));
   EXPECT_NE(m.description.find("wgicp_train"), std::string::npos);
@@ -64,17 +86,28 @@ TEST (ExampleTraining, TinyTrainThenEvaluate)
   EXPECT_EQ(log[0].rfind("epoch,train_loss,", 0), 0u);
   EXPECT_EQ(log[2].rfind("1,", 0), 0u);
 
-  const ProgramRun no_out = runExample("wgicp_evaluate", {"-model", model});
+  const ProgramRun no_out = runExample("wgicp_evaluate", { "-model", model });
   EXPECT_EQ(no_out.status, 1);
   EXPECT_TRUE(isOneLine(no_out.output)) << no_out.output;
-  const ProgramRun no_model =
-      runExample("wgicp_evaluate", {"-out", dir / "r", "-model", dir / "missing.wgnn"});
+  const ProgramRun no_model = runExample(
+      "wgicp_evaluate", { "-out", dir / "r", "-model", dir / "missing.wgnn" });
   EXPECT_EQ(no_model.status, 1);
-  EXPECT_NE(lastLine(no_model.output).find("missing.wgnn"), std::string::npos) << no_model.output;
+  EXPECT_NE(lastLine(no_model.output).find("missing.wgnn"), std::string::npos)
+      << no_model.output;
 
-  const ProgramRun eval = runExample("wgicp_evaluate", {"-out", dir / "r", "-model", model, "-data",
-                                                        dir / "no_data", "-sim_frames", "3",
-                                                        "-seeds", "1", "-threads", "2"});
+  const ProgramRun eval = runExample("wgicp_evaluate",
+                                     { "-out",
+                                       dir / "r",
+                                       "-model",
+                                       model,
+                                       "-data",
+                                       dir / "no_data",
+                                       "-sim_frames",
+                                       "3",
+                                       "-seeds",
+                                       "1",
+                                       "-threads",
+                                       "2" });
   ASSERT_EQ(eval.status, 0) << eval.output;
   // 2 plain + 4 learned + 3 learned_rank + 3 random + 3 planarity rows, and a header.
   EXPECT_EQ(readLines(dir / "r/summary.csv").size(), 16u);

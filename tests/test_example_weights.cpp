@@ -1,5 +1,6 @@
-// End-to-end runs of examples/wgicp_weights on a tiny generated cloud. The program is found next to
-// this test in the build tree (../examples/), or in $PCL_WGICP_EXAMPLES_DIR; tests skip when absent.
+// End-to-end runs of examples/wgicp_weights on a tiny generated cloud. The program is
+// found next to this test in the build tree (../examples/), or in
+// $PCL_WGICP_EXAMPLES_DIR; tests skip when absent.
 #include "example_runner.h"
 
 #include <pcl_wgicp/point_types.h>
@@ -26,7 +27,8 @@
 
 namespace fs = std::filesystem;
 
-namespace {
+namespace
+{
 
 const char* const kProgram = "wgicp_weights";
 
@@ -38,7 +40,8 @@ struct TempDir : pcl_wgicp_test::TempDir {
   TempDir() : pcl_wgicp_test::TempDir("pcl_wgicp_weights_") {}
 };
 
-/** A 20 x 20 grid on z = 0 (spacing 0.1 m; planar) and a vertical pole of 30 points (linear). */
+/** A 20 x 20 grid on z = 0 (spacing 0.1 m; planar) and a vertical pole of 30 points
+ * (linear). */
 constexpr std::size_t kGridPoints = 400, kPolePoints = 30;
 
 void
@@ -68,16 +71,16 @@ writeScene(const std::string& path)
 std::uint32_t
 readBE(const std::vector<unsigned char>& b, std::size_t at)
 {
-  return (std::uint32_t(b[at]) << 24) | (std::uint32_t(b[at + 1]) << 16) | (std::uint32_t(b[at + 2]) << 8) |
-         std::uint32_t(b[at + 3]);
+  return (std::uint32_t(b[at]) << 24) | (std::uint32_t(b[at + 1]) << 16)
+         | (std::uint32_t(b[at + 2]) << 8) | std::uint32_t(b[at + 3]);
 }
 
 } // namespace
 
-TEST (ExampleWeights, HelpAndOptionErrors)
+TEST(ExampleWeights, HelpAndOptionErrors)
 {
   PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
-  const ProgramRun help = runExample(kProgram, {"-h"});
+  const ProgramRun help = runExample(kProgram, { "-h" });
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.output.find("Usage:"), std::string::npos);
   EXPECT_NE(help.output.find("-geometric"), std::string::npos);
@@ -85,25 +88,37 @@ TEST (ExampleWeights, HelpAndOptionErrors)
   TempDir dir;
   writeScene(dir / "scene.pcd");
   for (const std::vector<std::string>& args :
-       {std::vector<std::string>{dir / "scene.pcd"},
-        std::vector<std::string>{dir / "scene.pcd", "-geometric", "-model", dir / "m.wgnn"}}) {
+       { std::vector<std::string>{ dir / "scene.pcd" },
+         std::vector<std::string>{
+             dir / "scene.pcd", "-geometric", "-model", dir / "m.wgnn" } }) {
     const ProgramRun run = runExample(kProgram, args);
     EXPECT_EQ(run.status, 1) << run.output;
     EXPECT_TRUE(isOneLine(run.output)) << run.output;
-    EXPECT_NE(run.output.find("exactly one of -model"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find("exactly one of -model"), std::string::npos)
+        << run.output;
   }
-  const ProgramRun bad_k = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "2"});
+  const ProgramRun bad_k
+      = runExample(kProgram, { dir / "scene.pcd", "-geometric", "-k", "2" });
   EXPECT_EQ(bad_k.status, 1);
   EXPECT_TRUE(isOneLine(bad_k.output)) << bad_k.output;
 }
 
-TEST (ExampleWeights, GeometricWritesPcdAndPng)
+TEST(ExampleWeights, GeometricWritesPcdAndPng)
 {
   PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
   TempDir dir;
   writeScene(dir / "scene.pcd");
-  const ProgramRun run = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-threads", "2", "-out",
-                                     dir / "w.pcd", "-png", dir / "w.png"});
+  const ProgramRun run = runExample(kProgram,
+                                    { dir / "scene.pcd",
+                                      "-geometric",
+                                      "-k",
+                                      "9",
+                                      "-threads",
+                                      "2",
+                                      "-out",
+                                      dir / "w.pcd",
+                                      "-png",
+                                      dir / "w.png" });
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("median"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("not learned"), std::string::npos) << run.output;
@@ -113,7 +128,8 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   ASSERT_EQ(pcl::io::loadPCDFile(dir / "w.pcd", blob), 0);
   bool has_weight = false;
   for (const pcl::PCLPointField& f : blob.fields)
-    has_weight = has_weight || (f.name == "weight" && f.datatype == pcl::PCLPointField::FLOAT32);
+    has_weight = has_weight
+                 || (f.name == "weight" && f.datatype == pcl::PCLPointField::FLOAT32);
   EXPECT_TRUE(has_weight);
   pcl::PointCloud<pcl_wgicp::PointXYZIW> weights;
   ASSERT_EQ(pcl::io::loadPCDFile(dir / "w.pcd", weights), 0);
@@ -129,11 +145,14 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   EXPECT_FLOAT_EQ(weights[kGridPoints].z, 1.0f);
   EXPECT_FLOAT_EQ(weights[kGridPoints].intensity, 2.0f);
 
-  // The PNG: signature, then an IHDR chunk of 13 bytes: 900 wide, 400..1100 tall, 8-bit RGB.
+  // The PNG: signature, then an IHDR chunk of 13 bytes: 900 wide, 400..1100 tall, 8-bit
+  // RGB.
   std::ifstream in(dir / "w.png", std::ios::binary);
-  const std::vector<unsigned char> png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<unsigned char> png((std::istreambuf_iterator<char>(in)),
+                                       std::istreambuf_iterator<char>());
   ASSERT_GE(png.size(), 33u);
-  const std::vector<unsigned char> signature = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  const std::vector<unsigned char> signature
+      = { 0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n' };
   EXPECT_TRUE(std::equal(signature.begin(), signature.end(), png.begin()));
   EXPECT_EQ(readBE(png, 8), 13u);
   EXPECT_EQ(std::string(png.begin() + 12, png.begin() + 16), "IHDR");
@@ -142,34 +161,56 @@ TEST (ExampleWeights, GeometricWritesPcdAndPng)
   EXPECT_LE(readBE(png, 20), 1100u);
   EXPECT_EQ(png[24], 8); // bit depth
   EXPECT_EQ(png[25], 2); // RGB
-  // Points, axes, numbers and the colour bar: far more than a blank picture compresses to (~4 kB).
+  // Points, axes, numbers and the colour bar: far more than a blank picture compresses
+  // to (~4 kB).
   EXPECT_GT(png.size(), 20000u);
   EXPECT_EQ(std::string(png.end() - 8, png.end() - 4), "IEND");
 
   // -plot with .svg: the same picture as vector graphics.
-  const ProgramRun svg = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-out", "", "-plot",
-                                     dir / "w.svg"});
+  const ProgramRun svg = runExample(kProgram,
+                                    { dir / "scene.pcd",
+                                      "-geometric",
+                                      "-k",
+                                      "9",
+                                      "-out",
+                                      "",
+                                      "-plot",
+                                      dir / "w.svg" });
   ASSERT_EQ(svg.status, 0) << svg.output;
   std::ifstream svg_in(dir / "w.svg");
-  const std::string text((std::istreambuf_iterator<char>(svg_in)), std::istreambuf_iterator<char>());
+  const std::string text((std::istreambuf_iterator<char>(svg_in)),
+                         std::istreambuf_iterator<char>());
   EXPECT_EQ(text.rfind("<?xml", 0), 0u);
   EXPECT_NE(text.find("width=\"900pt\" height=\""), std::string::npos);
 
   // An unknown picture format is a one-line error naming the file.
-  const ProgramRun bad = runExample(kProgram, {dir / "scene.pcd", "-geometric", "-k", "9", "-out", "", "-plot",
-                                     dir / "w.gif"});
+  const ProgramRun bad = runExample(kProgram,
+                                    { dir / "scene.pcd",
+                                      "-geometric",
+                                      "-k",
+                                      "9",
+                                      "-out",
+                                      "",
+                                      "-plot",
+                                      dir / "w.gif" });
   EXPECT_EQ(bad.status, 1);
   EXPECT_TRUE(isOneLine(bad.output)) << bad.output;
   EXPECT_NE(bad.output.find("w.gif"), std::string::npos) << bad.output;
 }
 
-TEST (ExampleWeights, MissingModelIsOneLineError)
+TEST(ExampleWeights, MissingModelIsOneLineError)
 {
   PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
   TempDir dir;
   writeScene(dir / "scene.pcd");
-  const ProgramRun run = runExample(kProgram, {dir / "scene.pcd", "-model", dir / "no_such_model.wgnn", "-out", dir / "w.pcd",
-                                     "-png", dir / "w.png"});
+  const ProgramRun run = runExample(kProgram,
+                                    { dir / "scene.pcd",
+                                      "-model",
+                                      dir / "no_such_model.wgnn",
+                                      "-out",
+                                      dir / "w.pcd",
+                                      "-png",
+                                      dir / "w.png" });
   EXPECT_NE(run.status, 0);
   EXPECT_TRUE(isOneLine(run.output)) << run.output;
   EXPECT_EQ(run.output.rfind("wgicp_weights: ", 0), 0u) << run.output;
@@ -178,22 +219,29 @@ TEST (ExampleWeights, MissingModelIsOneLineError)
   EXPECT_FALSE(fs::exists(dir / "w.png"));
 
   std::ofstream(dir / "garbage.wgnn") << "not a weight network\n";
-  const ProgramRun bad = runExample(kProgram, {dir / "scene.pcd", "-model", dir / "garbage.wgnn", "-out", dir / "w.pcd"});
+  const ProgramRun bad = runExample(
+      kProgram,
+      { dir / "scene.pcd", "-model", dir / "garbage.wgnn", "-out", dir / "w.pcd" });
   EXPECT_NE(bad.status, 0);
   EXPECT_TRUE(isOneLine(bad.output)) << bad.output;
   EXPECT_NE(bad.output.find("garbage.wgnn"), std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(dir / "w.pcd"));
 }
 
-TEST (ExampleWeights, CorruptInputIsOneLineError)
+TEST(ExampleWeights, CorruptInputIsOneLineError)
 {
   PCL_WGICP_REQUIRE_EXAMPLE(kProgram);
   TempDir dir;
-  std::ofstream(dir / "corrupt.pcd") << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\ngarbage\n";
-  std::ofstream(dir / "short.bin", std::ios::binary) << "0123456789"; // not a multiple of 16 bytes
+  std::ofstream(dir / "corrupt.pcd")
+      << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\ngarbage\n";
+  std::ofstream(dir / "short.bin", std::ios::binary)
+      << "0123456789"; // not a multiple of 16 bytes
   std::ofstream(dir / "cloud.xyz") << "1 2 3\n";
-  for (const std::string name : {"corrupt.pcd", "short.bin", "cloud.xyz", "missing.pcd"}) {
-    const ProgramRun run = runExample(kProgram, {dir / name, "-geometric", "-out", dir / "w.pcd", "-png", dir / "w.png"});
+  for (const std::string name :
+       { "corrupt.pcd", "short.bin", "cloud.xyz", "missing.pcd" }) {
+    const ProgramRun run = runExample(
+        kProgram,
+        { dir / name, "-geometric", "-out", dir / "w.pcd", "-png", dir / "w.png" });
     EXPECT_NE(run.status, 0) << name;
     EXPECT_TRUE(isOneLine(run.output)) << name << ": " << run.output;
     EXPECT_NE(run.output.find(name), std::string::npos) << run.output;

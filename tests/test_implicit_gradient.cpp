@@ -19,16 +19,18 @@
 
 using namespace pcl_wgicp::core;
 
-namespace {
+namespace
+{
 
 // Central-difference steps: 1e-4 for weights (dimensionless), 2^-15 m for
 // point coordinates. The scenes are quantised to 2^-20 m, so a +- 2^-15 is
 // exact in float for |a| < 8 m: the perturbed coordinates move by exactly h.
 constexpr double kWeightStep = 1e-4;
 constexpr double kPointStep = 1.0 / 32768.0;
-constexpr int kPoints = 200;  // per cloud
+constexpr int kPoints = 200; // per cloud
 
-/** Rounds to a multiple of 2^-20 m so that a +- kPointStep is exact in float for |a| < 8 m. */
+/** Rounds to a multiple of 2^-20 m so that a +- kPointStep is exact in float for |a| <
+ * 8 m. */
 Eigen::Vector3f
 quantise(const Eigen::Vector3d& p)
 {
@@ -43,17 +45,17 @@ roomPoint(std::mt19937& rng)
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double a = u(rng), b = u(rng), which = u(rng);
   if (which < 0.35)
-    return {-3.0 + 6.0 * a, -3.0 + 6.0 * b, 0.0};                 // floor
+    return { -3.0 + 6.0 * a, -3.0 + 6.0 * b, 0.0 }; // floor
   if (which < 0.55)
-    return {3.0, -3.0 + 6.0 * a, 2.5 * b};                        // wall x = 3
+    return { 3.0, -3.0 + 6.0 * a, 2.5 * b }; // wall x = 3
   if (which < 0.75)
-    return {-3.0 + 6.0 * a, 3.0, 2.5 * b};                        // wall y = 3
-  if (which < 0.9) {                                              // box top and side
+    return { -3.0 + 6.0 * a, 3.0, 2.5 * b }; // wall y = 3
+  if (which < 0.9) {                         // box top and side
     if (a < 0.5)
-      return {-1.5 + 2.0 * a * 1.0 / 0.5, -1.5 + 1.0 * b, 1.0};
-    return {-1.5 + 1.0 * b, -1.5, 2.0 * (a - 0.5)};
+      return { -1.5 + 2.0 * a * 1.0 / 0.5, -1.5 + 1.0 * b, 1.0 };
+    return { -1.5 + 1.0 * b, -1.5, 2.0 * (a - 0.5) };
   }
-  return {-2.5 + 1.5 * a, 1.0 + 1.0 * b, 0.4 + 0.5 * a + 0.3 * b};  // slanted panel
+  return { -2.5 + 1.5 * a, 1.0 + 1.0 * b, 0.4 + 0.5 * a + 0.3 * b }; // slanted panel
 }
 
 struct Scene {
@@ -65,10 +67,9 @@ struct Scene {
   Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();
   FactorSettings settings;
 
-  FactorInput
-  input(const KdTree::Points* src = nullptr,
-        const std::vector<double>* wa_override = nullptr,
-        const std::vector<double>* wb_override = nullptr) const
+  FactorInput input(const KdTree::Points* src = nullptr,
+                    const std::vector<double>* wa_override = nullptr,
+                    const std::vector<double>* wb_override = nullptr) const
   {
     FactorInput in;
     in.source_points = src ? src : &source;
@@ -91,18 +92,22 @@ makeScene(int n, int m, int k_d, double tau, unsigned seed = 7)
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, 0.005);
   std::uniform_real_distribution<double> weight(0.4, 1.0);
-  scene->T_gt = leftPerturb((Vector6d() << 0.02, -0.03, 0.05, 0.15, -0.1, 0.05).finished(),
-                            Eigen::Matrix4d::Identity());
+  scene->T_gt
+      = leftPerturb((Vector6d() << 0.02, -0.03, 0.05, 0.15, -0.1, 0.05).finished(),
+                    Eigen::Matrix4d::Identity());
   const Eigen::Matrix4d inv = scene->T_gt.inverse();
   for (int i = 0; i < n; ++i) {
-    Eigen::Vector3d w = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-    scene->source.push_back(quantise(inv.topLeftCorner<3, 3>() * w + inv.topRightCorner<3, 1>()));
+    Eigen::Vector3d w
+        = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    scene->source.push_back(
+        quantise(inv.topLeftCorner<3, 3>() * w + inv.topRightCorner<3, 1>()));
     scene->wa.push_back(weight(rng));
     if (i % 23 != 5)
       scene->active.push_back(i);
   }
   for (int j = 0; j < m; ++j) {
-    Eigen::Vector3d w = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    Eigen::Vector3d w
+        = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     scene->target.push_back(quantise(w));
     scene->wb.push_back(weight(rng));
   }
@@ -111,7 +116,8 @@ makeScene(int n, int m, int k_d, double tau, unsigned seed = 7)
   scene->target_tree = std::make_unique<KdTree>();
   scene->target_tree->build(scene->target);
   computeCovariances(source_tree, scene->source, 20, 1e-3, 1, scene->source_cov);
-  computeCovariances(*scene->target_tree, scene->target, 20, 1e-3, 1, scene->target_cov);
+  computeCovariances(
+      *scene->target_tree, scene->target, 20, 1e-3, 1, scene->target_cov);
   scene->settings.num_neighbours = k_d;
   scene->settings.tau = tau;
   scene->settings.max_sq_distance = 4.0;
@@ -147,7 +153,8 @@ converge(const Scene& scene, const FactorInput& in)
   lm.max_iterations = 100;
   // With hard correspondences LM may end in a 2-cycle of neighbour sets at
   // this tight epsilon; the loop below settles it either way.
-  const LmResult result = solveLevenbergMarquardt(factor, Eigen::Matrix4d::Identity(), lm);
+  const LmResult result
+      = solveLevenbergMarquardt(factor, Eigen::Matrix4d::Identity(), lm);
   EXPECT_NE(result.status, LmStatus::numerical_failure);
   FixedPoint fp;
   fp.T = result.transformation;
@@ -168,7 +175,11 @@ converge(const Scene& scene, const FactorInput& in)
  * neighbour search at the result finds the same sets (so the result is a
  * fixed point of the real algorithm). */
 Eigen::Matrix4d
-resolveFrozen(const Scene& scene, const FactorInput& in, const FixedPoint& frozen, const char* what = "", int index = -1)
+resolveFrozen(const Scene& scene,
+              const FactorInput& in,
+              const FixedPoint& frozen,
+              const char* what = "",
+              int index = -1)
 {
   Eigen::Matrix4d T = frozen.T;
   double step = 0.0;
@@ -177,7 +188,8 @@ resolveFrozen(const Scene& scene, const FactorInput& in, const FixedPoint& froze
   WgicpFactor check(in, kdTreeSearch(*scene.target_tree), scene.settings);
   check.linearize(T);
   EXPECT_EQ(targetsOf(check.pairs()), targetsOf(frozen.pairs))
-      << "the neighbour sets changed between finite-difference solves (" << what << " " << index << ")";
+      << "the neighbour sets changed between finite-difference solves (" << what << " "
+      << index << ")";
   return T;
 }
 
@@ -190,14 +202,17 @@ leftDifference(const Eigen::Matrix4d& T, const Eigen::Matrix4d& T0)
 
 /** max over columns of |a_k - f_k| / max(|f_k|, floor * max_k |f_k|). */
 double
-maxColumnRelativeError(const Eigen::MatrixXd& a, const Eigen::MatrixXd& f, double floor = 1e-3)
+maxColumnRelativeError(const Eigen::MatrixXd& a,
+                       const Eigen::MatrixXd& f,
+                       double floor = 1e-3)
 {
   double fmax = 0.0;
   for (Eigen::Index k = 0; k < f.cols(); ++k)
     fmax = std::max(fmax, f.col(k).norm());
   double worst = 0.0;
   for (Eigen::Index k = 0; k < f.cols(); ++k)
-    worst = std::max(worst, (a.col(k) - f.col(k)).norm() / std::max(f.col(k).norm(), floor * fmax));
+    worst = std::max(
+        worst, (a.col(k) - f.col(k)).norm() / std::max(f.col(k).norm(), floor * fmax));
   return worst;
 }
 
@@ -222,11 +237,13 @@ finiteDifferencePose(const Scene& scene, const FixedPoint& fp)
   for (int i : scene.active) {
     std::vector<double> w = scene.wa;
     w[i] = scene.wa[i] + kWeightStep;
-    const Eigen::Matrix4d Tp = resolveFrozen(scene, scene.input(nullptr, &w), fp, "w^A", i);
+    const Eigen::Matrix4d Tp
+        = resolveFrozen(scene, scene.input(nullptr, &w), fp, "w^A", i);
     w[i] = scene.wa[i] - kWeightStep;
-    const Eigen::Matrix4d Tm = resolveFrozen(scene, scene.input(nullptr, &w), fp, "w^A", i);
-    fd.source_weights.col(i) =
-        (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (2.0 * kWeightStep);
+    const Eigen::Matrix4d Tm
+        = resolveFrozen(scene, scene.input(nullptr, &w), fp, "w^A", i);
+    fd.source_weights.col(i)
+        = (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (2.0 * kWeightStep);
   }
   std::vector<char> matched(m, 0);
   for (const FactorPair& p : fp.pairs)
@@ -237,25 +254,29 @@ finiteDifferencePose(const Scene& scene, const FixedPoint& fp)
       continue;
     std::vector<double> w = scene.wb;
     w[j] = scene.wb[j] + kWeightStep;
-    const Eigen::Matrix4d Tp = resolveFrozen(scene, scene.input(nullptr, nullptr, &w), fp, "w^B", j);
+    const Eigen::Matrix4d Tp
+        = resolveFrozen(scene, scene.input(nullptr, nullptr, &w), fp, "w^B", j);
     w[j] = scene.wb[j] - kWeightStep;
-    const Eigen::Matrix4d Tm = resolveFrozen(scene, scene.input(nullptr, nullptr, &w), fp, "w^B", j);
-    fd.target_weights.col(j) =
-        (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (2.0 * kWeightStep);
+    const Eigen::Matrix4d Tm
+        = resolveFrozen(scene, scene.input(nullptr, nullptr, &w), fp, "w^B", j);
+    fd.target_weights.col(j)
+        = (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (2.0 * kWeightStep);
   }
   for (int i : scene.active) {
     for (int c = 0; c < 3; ++c) {
       KdTree::Points pts = scene.source;
       pts[i][c] = static_cast<float>(scene.source[i][c] + kPointStep);
       const double hp = static_cast<double>(pts[i][c]) - scene.source[i][c];
-      const Eigen::Matrix4d Tp = resolveFrozen(scene, scene.input(&pts), fp, "a", 3 * i + c);
+      const Eigen::Matrix4d Tp
+          = resolveFrozen(scene, scene.input(&pts), fp, "a", 3 * i + c);
       pts[i][c] = static_cast<float>(scene.source[i][c] - kPointStep);
       const double hm = static_cast<double>(pts[i][c]) - scene.source[i][c];
-      const Eigen::Matrix4d Tm = resolveFrozen(scene, scene.input(&pts), fp, "a", 3 * i + c);
+      const Eigen::Matrix4d Tm
+          = resolveFrozen(scene, scene.input(&pts), fp, "a", 3 * i + c);
       EXPECT_EQ(hp, kPointStep);
       EXPECT_EQ(hm, -kPointStep);
-      fd.source_points.col(3 * i + c) =
-          (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (hp - hm);
+      fd.source_points.col(3 * i + c)
+          = (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (hp - hm);
     }
   }
   // The covariances are held fixed: the harness must not have touched them.
@@ -268,14 +289,20 @@ finiteDifferencePose(const Scene& scene, const FixedPoint& fp)
 
 /** The fixed-point map g at Exp(xi) T with frozen pairs. */
 Vector6d
-gAt(const Scene& scene, const FixedPoint& fp, const Eigen::Matrix4d& T, const Vector6d& xi)
+gAt(const Scene& scene,
+    const FixedPoint& fp,
+    const Eigen::Matrix4d& T,
+    const Vector6d& xi)
 {
   return linearizeFixedPoint(scene.input(), fp.pairs, scene.settings, expSE3(xi) * T).g;
 }
 
 /** Central differences of g with respect to the left perturbation. */
 Matrix6d
-finiteDifferenceA(const Scene& scene, const FixedPoint& fp, const Eigen::Matrix4d& T, double h)
+finiteDifferenceA(const Scene& scene,
+                  const FixedPoint& fp,
+                  const Eigen::Matrix4d& T,
+                  double h)
 {
   Matrix6d A;
   for (int k = 0; k < 6; ++k) {
@@ -291,18 +318,22 @@ struct Case {
   double tau;
 };
 
-class ImplicitGradientCase : public ::testing::TestWithParam<Case> {};
+class ImplicitGradientCase : public ::testing::TestWithParam<Case>
+{
+};
 
 } // namespace
 
 // The re-evaluated fixed-point map equals the library's linearisation at T*.
-TEST_P (ImplicitGradientCase, FixedPointMapMatchesFactor)
+TEST_P(ImplicitGradientCase, FixedPointMapMatchesFactor)
 {
   const auto scene = makeScene(kPoints, kPoints, GetParam().k_d, GetParam().tau);
   const FixedPoint fp = converge(*scene, scene->input());
-  WgicpFactor factor(scene->input(), kdTreeSearch(*scene->target_tree), scene->settings);
+  WgicpFactor factor(
+      scene->input(), kdTreeSearch(*scene->target_tree), scene->settings);
   const LinearSystem sys = factor.linearize(fp.T);
-  const FixedPointSystem ours = linearizeFixedPoint(scene->input(), factor.pairs(), scene->settings, fp.T);
+  const FixedPointSystem ours
+      = linearizeFixedPoint(scene->input(), factor.pairs(), scene->settings, fp.T);
   EXPECT_LE((ours.H - sys.H).norm(), 1e-12 * sys.H.norm());
   EXPECT_LE((ours.g - sys.g).norm(), 1e-12 * sys.H.norm());
   EXPECT_EQ(ours.num_pairs, sys.num_pairs);
@@ -311,18 +342,20 @@ TEST_P (ImplicitGradientCase, FixedPointMapMatchesFactor)
 }
 
 // A = dg/dxi against central differences of g, at T* and away from it.
-TEST_P (ImplicitGradientCase, FixedPointJacobianMatchesFiniteDifferences)
+TEST_P(ImplicitGradientCase, FixedPointJacobianMatchesFiniteDifferences)
 {
   const auto scene = makeScene(kPoints, kPoints, GetParam().k_d, GetParam().tau);
   const FixedPoint fp = converge(*scene, scene->input());
-  const Eigen::Matrix4d away =
-      leftPerturb((Vector6d() << 0.004, -0.003, 0.002, 0.01, 0.02, -0.01).finished(), fp.T);
-  for (const Eigen::Matrix4d& T : {fp.T, away}) {
-    const Matrix6d A = linearizeFixedPoint(scene->input(), fp.pairs, scene->settings, T).A;
+  const Eigen::Matrix4d away = leftPerturb(
+      (Vector6d() << 0.004, -0.003, 0.002, 0.01, 0.02, -0.01).finished(), fp.T);
+  for (const Eigen::Matrix4d& T : { fp.T, away }) {
+    const Matrix6d A
+        = linearizeFixedPoint(scene->input(), fp.pairs, scene->settings, T).A;
     // Richardson extrapolation of central differences: O(h^4) truncation.
     const double h = 1e-4;
-    const Matrix6d fd = (4.0 * finiteDifferenceA(*scene, fp, T, h / 2) -
-                         finiteDifferenceA(*scene, fp, T, h)) / 3.0;
+    const Matrix6d fd = (4.0 * finiteDifferenceA(*scene, fp, T, h / 2)
+                         - finiteDifferenceA(*scene, fp, T, h))
+                        / 3.0;
     EXPECT_LE(maxColumnRelativeError(A, fd, 0.0), 1e-8);
     // Not symmetric: the extra terms are not small.
     EXPECT_GT((A - A.transpose()).norm(), 1e-4 * A.norm());
@@ -330,13 +363,14 @@ TEST_P (ImplicitGradientCase, FixedPointJacobianMatchesFiniteDifferences)
 }
 
 // The implicit pose Jacobians against finite differences of the re-converged pose.
-TEST_P (ImplicitGradientCase, PoseJacobiansMatchFiniteDifferences)
+TEST_P(ImplicitGradientCase, PoseJacobiansMatchFiniteDifferences)
 {
   const auto scene = makeScene(kPoints, kPoints, GetParam().k_d, GetParam().tau);
   const FixedPoint fp = converge(*scene, scene->input());
   const ImplicitPoseGradient grad(scene->input(), fp.pairs, scene->settings, fp.T);
-  ASSERT_TRUE(grad.valid()) << toString(grad.status()) << " rcond " << grad.reciprocalCondition()
-                            << " step " << grad.fixedPointStep();
+  ASSERT_TRUE(grad.valid()) << toString(grad.status()) << " rcond "
+                            << grad.reciprocalCondition() << " step "
+                            << grad.fixedPointStep();
   const FdJacobians fd = finiteDifferencePose(*scene, fp);
   const Eigen::MatrixXd Jwa = grad.poseJacobianSourceWeights();
   const Eigen::MatrixXd Jwb = grad.poseJacobianTargetWeights();
@@ -355,11 +389,16 @@ TEST_P (ImplicitGradientCase, PoseJacobiansMatchFiniteDifferences)
   // The Gauss-Newton H alone is not the fixed-point Jacobian.
   ImplicitGradientSettings gn;
   gn.exact = false;
-  const ImplicitPoseGradient gauss_newton(scene->input(), fp.pairs, scene->settings, fp.T, gn);
+  const ImplicitPoseGradient gauss_newton(
+      scene->input(), fp.pairs, scene->settings, fp.T, gn);
   ASSERT_TRUE(gauss_newton.valid());
-  const double gn_error = std::max({maxColumnRelativeError(gauss_newton.poseJacobianSourceWeights(), fd.source_weights),
-                                    maxColumnRelativeError(gauss_newton.poseJacobianTargetWeights(), fd.target_weights),
-                                    maxColumnRelativeError(gauss_newton.poseJacobianSourcePoints(), fd.source_points)});
+  const double gn_error
+      = std::max({ maxColumnRelativeError(gauss_newton.poseJacobianSourceWeights(),
+                                          fd.source_weights),
+                   maxColumnRelativeError(gauss_newton.poseJacobianTargetWeights(),
+                                          fd.target_weights),
+                   maxColumnRelativeError(gauss_newton.poseJacobianSourcePoints(),
+                                          fd.source_points) });
   RecordProperty("gauss_newton_relative_error", std::to_string(gn_error));
   std::printf("exact A: max column errors %.2e %.2e %.2e; Gauss-Newton H: %.2e\n",
               maxColumnRelativeError(Jwa, fd.source_weights),
@@ -373,7 +412,7 @@ TEST_P (ImplicitGradientCase, PoseJacobiansMatchFiniteDifferences)
 }
 
 // The VJP equals J^T dL/dxi, and finite differences of a pose loss.
-TEST_P (ImplicitGradientCase, VectorJacobianProduct)
+TEST_P(ImplicitGradientCase, VectorJacobianProduct)
 {
   const auto scene = makeScene(kPoints, kPoints, GetParam().k_d, GetParam().tau);
   const FixedPoint fp = converge(*scene, scene->input());
@@ -421,7 +460,8 @@ TEST_P (ImplicitGradientCase, VectorJacobianProduct)
     pts[i][c] = static_cast<float>(scene->source[i][c] - kPointStep);
     const double lm3 = lossAt(scene->input(&pts));
     const double fd3 = (lp3 - lm3) / (2.0 * kPointStep);
-    worst = std::max(worst, std::abs(vjp.source_points[3 * i + c] - fd3) / std::abs(fd3));
+    worst
+        = std::max(worst, std::abs(vjp.source_points[3 * i + c] - fd3) / std::abs(fd3));
   }
   EXPECT_LE(worst, 1e-5);
 }
@@ -429,14 +469,14 @@ TEST_P (ImplicitGradientCase, VectorJacobianProduct)
 // An independent oracle: 20 undamped solver iterations (linearize with a fresh
 // neighbour search each time, then the Gauss-Newton step, i.e. LM with
 // lambda -> 0), differentiated by finite differences.
-TEST_P (ImplicitGradientCase, AgreesWithUnrolledSolver)
+TEST_P(ImplicitGradientCase, AgreesWithUnrolledSolver)
 {
   const auto scene = makeScene(kPoints, kPoints, GetParam().k_d, GetParam().tau);
   const FixedPoint fp = converge(*scene, scene->input());
   const ImplicitPoseGradient grad(scene->input(), fp.pairs, scene->settings, fp.T);
   ASSERT_TRUE(grad.valid());
-  const Eigen::Matrix4d start =
-      leftPerturb((Vector6d() << 0.005, -0.004, 0.006, 0.02, -0.015, 0.01).finished(), fp.T);
+  const Eigen::Matrix4d start = leftPerturb(
+      (Vector6d() << 0.005, -0.004, 0.006, 0.02, -0.015, 0.01).finished(), fp.T);
   auto unrolled = [&](const FactorInput& in) {
     WgicpFactor factor(in, kdTreeSearch(*scene->target_tree), scene->settings);
     Eigen::Matrix4d T = start;
@@ -459,7 +499,8 @@ TEST_P (ImplicitGradientCase, AgreesWithUnrolledSolver)
     const Eigen::Matrix4d Tp = unrolled(scene->input(nullptr, &w));
     w[i] = scene->wa[i] - kWeightStep;
     const Eigen::Matrix4d Tm = unrolled(scene->input(nullptr, &w));
-    oracle.col(k) = (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (2.0 * kWeightStep);
+    oracle.col(k)
+        = (leftDifference(Tp, fp.T) - leftDifference(Tm, fp.T)) / (2.0 * kWeightStep);
     ours.col(k) = Jwa.col(i);
 
     const int j = fp.pairs[(k * 59 + 1) % fp.pairs.size()].target;
@@ -469,7 +510,8 @@ TEST_P (ImplicitGradientCase, AgreesWithUnrolledSolver)
     const Eigen::Matrix4d Tp2 = unrolled(scene->input(nullptr, nullptr, &v));
     v[jj] = scene->wb[jj] - kWeightStep;
     const Eigen::Matrix4d Tm2 = unrolled(scene->input(nullptr, nullptr, &v));
-    oracle.col(8 + k) = (leftDifference(Tp2, fp.T) - leftDifference(Tm2, fp.T)) / (2.0 * kWeightStep);
+    oracle.col(8 + k)
+        = (leftDifference(Tp2, fp.T) - leftDifference(Tm2, fp.T)) / (2.0 * kWeightStep);
     ours.col(8 + k) = Jwb.col(jj);
 
     KdTree::Points pts = scene->source;
@@ -478,14 +520,15 @@ TEST_P (ImplicitGradientCase, AgreesWithUnrolledSolver)
     const Eigen::Matrix4d Tp3 = unrolled(scene->input(&pts));
     pts[i][c] = static_cast<float>(scene->source[i][c] - kPointStep);
     const Eigen::Matrix4d Tm3 = unrolled(scene->input(&pts));
-    oracle.col(16 + k) = (leftDifference(Tp3, fp.T) - leftDifference(Tm3, fp.T)) / (2.0 * kPointStep);
+    oracle.col(16 + k)
+        = (leftDifference(Tp3, fp.T) - leftDifference(Tm3, fp.T)) / (2.0 * kPointStep);
     ours.col(16 + k) = Ja.col(3 * i + c);
   }
   EXPECT_LE(maxColumnRelativeError(ours, oracle, 0.0), 1e-5);
 }
 
 // Results do not depend on the thread count (bit-identical).
-TEST_P (ImplicitGradientCase, DeterministicAcrossThreads)
+TEST_P(ImplicitGradientCase, DeterministicAcrossThreads)
 {
   const auto scene = makeScene(700, 700, GetParam().k_d, GetParam().tau);
   const FixedPoint fp = converge(*scene, scene->input());
@@ -504,30 +547,32 @@ TEST_P (ImplicitGradientCase, DeterministicAcrossThreads)
   EXPECT_TRUE(g1.poseJacobianTargetWeights() == g2.poseJacobianTargetWeights());
 }
 
-INSTANTIATE_TEST_SUITE_P(ImplicitGradient,
-                         ImplicitGradientCase,
-                         ::testing::Values(Case{1, 1.0}, Case{3, 0.5}, Case{5, 1.0}),
-                         [](const ::testing::TestParamInfo<Case>& info) {
-                           return info.param.k_d == 1 ? std::string("Hard")
-                                                      : "SoftK" + std::to_string(info.param.k_d);
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    ImplicitGradient,
+    ImplicitGradientCase,
+    ::testing::Values(Case{ 1, 1.0 }, Case{ 3, 0.5 }, Case{ 5, 1.0 }),
+    [](const ::testing::TestParamInfo<Case>& info) {
+      return info.param.k_d == 1 ? std::string("Hard")
+                                 : "SoftK" + std::to_string(info.param.k_d);
+    });
 
 // Away from the fixed point, and for unobservable or invalid poses, the
 // gradient is refused and everything returned is finite (zeros).
-TEST (ImplicitGradient, RefusesUnconvergedAndDegenerate)
+TEST(ImplicitGradient, RefusesUnconvergedAndDegenerate)
 {
   const auto scene = makeScene(kPoints, kPoints, 3, 0.5);
   const FixedPoint fp = converge(*scene, scene->input());
   auto allFinite = [](const ImplicitPoseGradient& g) {
     const auto v = g.vectorJacobianProduct(Vector6d::Ones());
-    return g.poseJacobianSourceWeights().allFinite() && g.poseJacobianTargetWeights().allFinite() &&
-           g.poseJacobianSourcePoints().allFinite() && v.source_weights.allFinite() &&
-           v.target_weights.allFinite() && v.source_points.allFinite();
+    return g.poseJacobianSourceWeights().allFinite()
+           && g.poseJacobianTargetWeights().allFinite()
+           && g.poseJacobianSourcePoints().allFinite() && v.source_weights.allFinite()
+           && v.target_weights.allFinite() && v.source_points.allFinite();
   };
   {
     // 1 mm and 0.06 degrees off the fixed point.
-    const Eigen::Matrix4d off =
-        leftPerturb((Vector6d() << 0.001, 0, 0, 0.001, 0, 0).finished(), fp.T);
+    const Eigen::Matrix4d off
+        = leftPerturb((Vector6d() << 0.001, 0, 0, 0.001, 0, 0).finished(), fp.T);
     const ImplicitPoseGradient g(scene->input(), fp.pairs, scene->settings, off);
     EXPECT_EQ(g.status(), GradientStatus::not_converged);
     EXPECT_GT(g.fixedPointStep(), kMaxFixedPointStep);
@@ -542,16 +587,19 @@ TEST (ImplicitGradient, RefusesUnconvergedAndDegenerate)
     EXPECT_TRUE(allFinite(g));
     Eigen::Matrix4d sheared = fp.T;
     sheared(0, 1) += 0.01;
-    EXPECT_EQ(ImplicitPoseGradient(scene->input(), fp.pairs, scene->settings, sheared).status(),
+    EXPECT_EQ(ImplicitPoseGradient(scene->input(), fp.pairs, scene->settings, sheared)
+                  .status(),
               GradientStatus::invalid_input);
     const std::vector<FactorPair> wrong(3);
-    EXPECT_EQ(ImplicitPoseGradient(scene->input(), wrong, scene->settings, fp.T).status(),
-              GradientStatus::invalid_input);
+    EXPECT_EQ(
+        ImplicitPoseGradient(scene->input(), wrong, scene->settings, fp.T).status(),
+        GradientStatus::invalid_input);
   }
   {
     // All source weights zero: A = 0.
     const std::vector<double> zero(scene->wa.size(), 0.0);
-    const ImplicitPoseGradient g(scene->input(nullptr, &zero), fp.pairs, scene->settings, fp.T);
+    const ImplicitPoseGradient g(
+        scene->input(nullptr, &zero), fp.pairs, scene->settings, fp.T);
     EXPECT_EQ(g.status(), GradientStatus::ill_conditioned);
     EXPECT_TRUE(allFinite(g));
   }
@@ -577,25 +625,30 @@ TEST (ImplicitGradient, RefusesUnconvergedAndDegenerate)
     line.settings.max_sq_distance = 4.0;
     WgicpFactor factor(line.input(), kdTreeSearch(*line.target_tree), line.settings);
     factor.linearize(Eigen::Matrix4d::Identity());
-    const ImplicitPoseGradient g(line.input(), factor.pairs(), line.settings, Eigen::Matrix4d::Identity());
-    EXPECT_EQ(g.status(), GradientStatus::ill_conditioned) << "rcond " << g.reciprocalCondition();
+    const ImplicitPoseGradient g(
+        line.input(), factor.pairs(), line.settings, Eigen::Matrix4d::Identity());
+    EXPECT_EQ(g.status(), GradientStatus::ill_conditioned)
+        << "rcond " << g.reciprocalCondition();
     EXPECT_LT(g.reciprocalCondition(), kMinReciprocalCondition);
     EXPECT_TRUE(allFinite(g));
   }
 }
 
 // dL/dxi from dL/dT for the left perturbation, by finite differences.
-TEST (ImplicitGradient, LeftPerturbationChainRule)
+TEST(ImplicitGradient, LeftPerturbationChainRule)
 {
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);
-  const Eigen::Matrix4d T =
-      leftPerturb((Vector6d() << 0.3, -0.2, 0.5, 1.0, -2.0, 0.5).finished(), Eigen::Matrix4d::Identity());
+  const Eigen::Matrix4d T
+      = leftPerturb((Vector6d() << 0.3, -0.2, 0.5, 1.0, -2.0, 0.5).finished(),
+                    Eigen::Matrix4d::Identity());
   Eigen::Matrix4d C;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c)
       C(r, c) = n(rng);
-  auto loss = [&](const Eigen::Matrix4d& X) { return (C.array() * X.array()).sum() + 0.5 * X.squaredNorm(); };
+  auto loss = [&](const Eigen::Matrix4d& X) {
+    return (C.array() * X.array()).sum() + 0.5 * X.squaredNorm();
+  };
   const Eigen::Matrix4d dL_dT = C + T;
   const Vector6d analytic = leftPerturbationGradient(dL_dT, T);
   Vector6d fd;
@@ -608,12 +661,13 @@ TEST (ImplicitGradient, LeftPerturbationChainRule)
   EXPECT_LE((analytic - fd).norm(), 1e-8 * fd.norm());
 }
 
-TEST (TrainingLosses, FrobeniusPoseLoss)
+TEST(TrainingLosses, FrobeniusPoseLoss)
 {
-  const Eigen::Matrix4d T_gt =
-      leftPerturb((Vector6d() << 0.1, 0.0, -0.2, 0.5, 0.1, 0.0).finished(), Eigen::Matrix4d::Identity());
-  const Eigen::Matrix4d T =
-      leftPerturb((Vector6d() << 0.01, 0.02, -0.01, 0.03, 0.0, -0.02).finished(), T_gt);
+  const Eigen::Matrix4d T_gt
+      = leftPerturb((Vector6d() << 0.1, 0.0, -0.2, 0.5, 0.1, 0.0).finished(),
+                    Eigen::Matrix4d::Identity());
+  const Eigen::Matrix4d T = leftPerturb(
+      (Vector6d() << 0.01, 0.02, -0.01, 0.03, 0.0, -0.02).finished(), T_gt);
   const PoseLoss L = frobeniusPoseLoss(T, T_gt);
   EXPECT_NEAR(L.value, (T - T_gt).norm(), 1e-9);
   const double h = 1e-6;
@@ -622,7 +676,9 @@ TEST (TrainingLosses, FrobeniusPoseLoss)
       Eigen::Matrix4d Tp = T, Tm = T;
       Tp(r, c) += h;
       Tm(r, c) -= h;
-      const double fd = (frobeniusPoseLoss(Tp, T_gt).value - frobeniusPoseLoss(Tm, T_gt).value) / (2 * h);
+      const double fd
+          = (frobeniusPoseLoss(Tp, T_gt).value - frobeniusPoseLoss(Tm, T_gt).value)
+            / (2 * h);
       EXPECT_NEAR(L.gradient(r, c), fd, 1e-8);
     }
   }
@@ -633,7 +689,7 @@ TEST (TrainingLosses, FrobeniusPoseLoss)
   EXPECT_EQ(zero.gradient.norm(), 0.0);
 }
 
-TEST (TrainingLosses, SigmoidRejectionGradient)
+TEST(TrainingLosses, SigmoidRejectionGradient)
 {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -653,7 +709,8 @@ TEST (TrainingLosses, SigmoidRejectionGradient)
     Eigen::VectorXd wp = w, wm = w;
     wp[k] += h;
     wm[k] -= h;
-    fd[k] = (c.dot(sigmoidRejection(wp).weights) - c.dot(sigmoidRejection(wm).weights)) / (2 * h);
+    fd[k] = (c.dot(sigmoidRejection(wp).weights) - c.dot(sigmoidRejection(wm).weights))
+            / (2 * h);
   }
   EXPECT_LE((analytic - fd).norm(), 1e-8 * fd.norm());
   // Constant weights: 0.5 everywhere, finite gradient.

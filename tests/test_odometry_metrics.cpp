@@ -12,7 +12,8 @@
 
 using pcl_wgicp::PoseVector;
 
-namespace {
+namespace
+{
 
 Eigen::Matrix4d
 pose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t)
@@ -35,16 +36,17 @@ straightLine(std::size_t n, double step = 1.0)
 {
   PoseVector poses;
   for (std::size_t i = 0; i < n; ++i)
-    poses.push_back(pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(step * i, 0.0, 0.0)));
+    poses.push_back(
+        pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(step * i, 0.0, 0.0)));
   return poses;
 }
 
 /** Deterministic uniform numbers in [-1, 1) (no <random> distributions: portable). */
-class Uniform {
+class Uniform
+{
 public:
   explicit Uniform(std::uint64_t seed) : state_(seed) {}
-  double
-  operator()()
+  double operator()()
   {
     state_ += 0x9E3779B97F4A7C15ull;
     std::uint64_t z = state_;
@@ -70,7 +72,7 @@ PoseVector
 curvyDrive(std::size_t n, std::uint64_t seed)
 {
   Uniform u(seed);
-  PoseVector poses{Eigen::Matrix4d::Identity()};
+  PoseVector poses{ Eigen::Matrix4d::Identity() };
   double yaw_rate = 0.0;
   for (std::size_t i = 1; i < n; ++i) {
     yaw_rate = 0.95 * yaw_rate + 0.004 * u();
@@ -81,34 +83,38 @@ curvyDrive(std::size_t n, std::uint64_t seed)
   return poses;
 }
 
-/** The estimate of a drive: each relative motion perturbed a little (drift accumulates). */
+/** The estimate of a drive: each relative motion perturbed a little (drift
+ * accumulates). */
 PoseVector
 noisyEstimate(const PoseVector& reference, std::uint64_t seed)
 {
   Uniform u(seed);
-  PoseVector estimate{reference[0]};
+  PoseVector estimate{ reference[0] };
   for (std::size_t i = 1; i < reference.size(); ++i) {
     const Eigen::Matrix4d delta = reference[i - 1].inverse() * reference[i];
-    const Eigen::Matrix4d noise =
-        pose(smallRotation(u, 0.001), Eigen::Vector3d(0.01 * u(), 0.01 * u(), 0.005 * u()));
+    const Eigen::Matrix4d noise = pose(
+        smallRotation(u, 0.001), Eigen::Vector3d(0.01 * u(), 0.01 * u(), 0.005 * u()));
     estimate.push_back(estimate.back() * delta * noise);
   }
   return estimate;
 }
 
-// ---- the devkit, transcribed (devkit/cpp/evaluate_odometry.cpp), for comparison -----------
+// ---- the devkit, transcribed (devkit/cpp/evaluate_odometry.cpp), for comparison
+// -----------
 
-namespace devkit {
+namespace devkit
+{
 
 struct errors {
   int32_t first_frame;
   float r_err, t_err, len, speed;
   errors(int32_t first_frame, float r_err, float t_err, float len, float speed)
-    : first_frame(first_frame), r_err(r_err), t_err(t_err), len(len), speed(speed)
-  {}
+      : first_frame(first_frame), r_err(r_err), t_err(t_err), len(len), speed(speed)
+  {
+  }
 };
 
-float lengths[] = {100, 200, 300, 400, 500, 600, 700, 800};
+float lengths[] = { 100, 200, 300, 400, 500, 600, 700, 800 };
 int32_t num_lengths = 8;
 
 std::vector<float>
@@ -168,9 +174,10 @@ calcSequenceErrors(const PoseVector& poses_gt, const PoseVector& poses_result)
       int32_t last_frame = lastFrameFromSegmentLength(dist, first_frame, len);
       if (last_frame == -1)
         continue;
-      Eigen::Matrix4d pose_delta_gt = poses_gt[first_frame].inverse() * poses_gt[last_frame];
-      Eigen::Matrix4d pose_delta_result =
-          poses_result[first_frame].inverse() * poses_result[last_frame];
+      Eigen::Matrix4d pose_delta_gt
+          = poses_gt[first_frame].inverse() * poses_gt[last_frame];
+      Eigen::Matrix4d pose_delta_result
+          = poses_result[first_frame].inverse() * poses_result[last_frame];
       Eigen::Matrix4d pose_error = pose_delta_result.inverse() * pose_delta_gt;
       float r_err = rotationError(pose_error);
       float t_err = translationError(pose_error);
@@ -199,49 +206,54 @@ stats(const std::vector<errors>& err, float& t_err, float& r_err)
 
 } // namespace devkit
 
-// For a 900 m line, 1 m a frame, starts every 10 frames: a segment of L metres ends at frame
-// first + L + 1 (distances must exceed L) and fits for first ≤ 899 − L, so L = 100 … 800 have
-// 80, 70, …, 10 starts (360 segments). With a length-proportional error e·(L+1) per segment
-// the mean of e·(L+1)/L is e·(1 + Σ count_L / L / 360).
-const double kCountOverLength = 80.0 / 100 + 70.0 / 200 + 60.0 / 300 + 50.0 / 400 + 40.0 / 500 +
-                                30.0 / 600 + 20.0 / 700 + 10.0 / 800;
+// For a 900 m line, 1 m a frame, starts every 10 frames: a segment of L metres ends at
+// frame first + L + 1 (distances must exceed L) and fits for first ≤ 899 − L, so L =
+// 100 … 800 have 80, 70, …, 10 starts (360 segments). With a length-proportional error
+// e·(L+1) per segment the mean of e·(L+1)/L is e·(1 + Σ count_L / L / 360).
+const double kCountOverLength = 80.0 / 100 + 70.0 / 200 + 60.0 / 300 + 50.0 / 400
+                                + 40.0 / 500 + 30.0 / 600 + 20.0 / 700 + 10.0 / 800;
 
 } // namespace
 
-TEST (OdometryMetrics, StraightLineScaleErrorGivesKnownTranslationDrift)
+TEST(OdometryMetrics, StraightLineScaleErrorGivesKnownTranslationDrift)
 {
   const PoseVector reference = straightLine(901);
   PoseVector estimate = reference;
   for (Eigen::Matrix4d& T : estimate)
     T(0, 3) *= 1.02; // 2 % too long
-  const auto segments =
-      pcl_wgicp::computeSegmentErrors(reference, estimate, pcl_wgicp::kittiSegmentLengths());
+  const auto segments = pcl_wgicp::computeSegmentErrors(
+      reference, estimate, pcl_wgicp::kittiSegmentLengths());
   ASSERT_EQ(segments.size(), 360u);
   EXPECT_EQ(segments.front().first_frame, 0u);
   EXPECT_EQ(segments.front().last_frame, 101u);
   EXPECT_NEAR(segments.front().translation_error, 0.02 * 101.0 / 100.0, 1e-6);
-  const pcl_wgicp::DriftMetrics drift = pcl_wgicp::computeKittiDrift(reference, estimate);
+  const pcl_wgicp::DriftMetrics drift
+      = pcl_wgicp::computeKittiDrift(reference, estimate);
   EXPECT_EQ(drift.num_segments, 360u);
   EXPECT_NEAR(drift.translation_percent, 2.0 * (1.0 + kCountOverLength / 360.0), 1e-4);
   EXPECT_LT(drift.rotation_deg_per_100m, 1e-6);
 }
 
-TEST (OdometryMetrics, ConstantYawDriftGivesKnownRotationDrift)
+TEST(OdometryMetrics, ConstantYawDriftGivesKnownRotationDrift)
 {
   const PoseVector reference = straightLine(901);
   const double delta = 1e-3; // rad of extra yaw per frame
-  PoseVector estimate{Eigen::Matrix4d::Identity()};
+  PoseVector estimate{ Eigen::Matrix4d::Identity() };
   for (std::size_t i = 1; i < reference.size(); ++i)
-    estimate.push_back(estimate.back() * pose(rotZ(delta), Eigen::Vector3d(1.0, 0.0, 0.0)));
-  const pcl_wgicp::DriftMetrics drift = pcl_wgicp::computeKittiDrift(reference, estimate);
+    estimate.push_back(estimate.back()
+                       * pose(rotZ(delta), Eigen::Vector3d(1.0, 0.0, 0.0)));
+  const pcl_wgicp::DriftMetrics drift
+      = pcl_wgicp::computeKittiDrift(reference, estimate);
   ASSERT_EQ(drift.num_segments, 360u);
   // A segment of L+1 frames turns by (L+1)·δ: r_err = δ (L+1) / L.
-  const double expected_deg_per_100m = delta * 180.0 / M_PI * 100.0 * (1.0 + kCountOverLength / 360.0);
-  EXPECT_NEAR(drift.rotation_deg_per_100m, expected_deg_per_100m, 1e-3 * expected_deg_per_100m);
+  const double expected_deg_per_100m
+      = delta * 180.0 / M_PI * 100.0 * (1.0 + kCountOverLength / 360.0);
+  EXPECT_NEAR(
+      drift.rotation_deg_per_100m, expected_deg_per_100m, 1e-3 * expected_deg_per_100m);
   EXPECT_GT(drift.translation_percent, 1.0); // the curved path also ends elsewhere
 }
 
-TEST (OdometryMetrics, PerfectEstimateHasZeroErrors)
+TEST(OdometryMetrics, PerfectEstimateHasZeroErrors)
 {
   const PoseVector reference = curvyDrive(400, 3);
   const auto drift = pcl_wgicp::computeKittiDrift(reference, reference);
@@ -254,19 +266,22 @@ TEST (OdometryMetrics, PerfectEstimateHasZeroErrors)
   EXPECT_LT(pcl_wgicp::computeAbsoluteTrajectoryError(reference, reference), 1e-9);
 }
 
-TEST (OdometryMetrics, AgreesWithDevkitOnSyntheticDrive)
+TEST(OdometryMetrics, AgreesWithDevkitOnSyntheticDrive)
 {
   const PoseVector reference = curvyDrive(1300, 11);
   const PoseVector estimate = noisyEstimate(reference, 12);
-  const std::vector<devkit::errors> expected = devkit::calcSequenceErrors(reference, estimate);
-  const auto segments =
-      pcl_wgicp::computeSegmentErrors(reference, estimate, pcl_wgicp::kittiSegmentLengths());
+  const std::vector<devkit::errors> expected
+      = devkit::calcSequenceErrors(reference, estimate);
+  const auto segments = pcl_wgicp::computeSegmentErrors(
+      reference, estimate, pcl_wgicp::kittiSegmentLengths());
   ASSERT_GT(expected.size(), 200u);
   ASSERT_EQ(segments.size(), expected.size());
   for (std::size_t k = 0; k < expected.size(); ++k) {
-    EXPECT_EQ(segments[k].first_frame, static_cast<std::size_t>(expected[k].first_frame));
+    EXPECT_EQ(segments[k].first_frame,
+              static_cast<std::size_t>(expected[k].first_frame));
     EXPECT_EQ(segments[k].length, expected[k].len);
-    EXPECT_FLOAT_EQ(segments[k].translation_error, expected[k].t_err) << "segment " << k;
+    EXPECT_FLOAT_EQ(segments[k].translation_error, expected[k].t_err)
+        << "segment " << k;
     EXPECT_FLOAT_EQ(segments[k].rotation_error, expected[k].r_err) << "segment " << k;
     EXPECT_FLOAT_EQ(segments[k].speed, expected[k].speed);
   }
@@ -274,14 +289,17 @@ TEST (OdometryMetrics, AgreesWithDevkitOnSyntheticDrive)
   devkit::stats(expected, t_err, r_err);
   const auto drift = pcl_wgicp::computeKittiDrift(reference, estimate);
   EXPECT_GT(drift.translation_percent, 0.1); // the noise really drifts
-  EXPECT_NEAR(drift.translation_percent, 100.0 * t_err, 1e-5 * drift.translation_percent);
-  EXPECT_NEAR(drift.rotation_deg_per_100m, 100.0 * 180.0 / M_PI * r_err,
+  EXPECT_NEAR(
+      drift.translation_percent, 100.0 * t_err, 1e-5 * drift.translation_percent);
+  EXPECT_NEAR(drift.rotation_deg_per_100m,
+              100.0 * 180.0 / M_PI * r_err,
               1e-5 * drift.rotation_deg_per_100m);
 }
 
-TEST (OdometryMetrics, ShortSequenceNeedsShortSegments)
+TEST(OdometryMetrics, ShortSequenceNeedsShortSegments)
 {
-  // 77 frames 0.7 m apart, like the raw drive in the data folder: ~53 m, no 100 m segment.
+  // 77 frames 0.7 m apart, like the raw drive in the data folder: ~53 m, no 100 m
+  // segment.
   const PoseVector reference = straightLine(77, 0.7);
   PoseVector estimate = reference;
   for (Eigen::Matrix4d& T : estimate)
@@ -289,8 +307,8 @@ TEST (OdometryMetrics, ShortSequenceNeedsShortSegments)
   const auto kitti = pcl_wgicp::computeKittiDrift(reference, estimate);
   EXPECT_EQ(kitti.num_segments, 0u);
   EXPECT_TRUE(std::isnan(kitti.translation_percent));
-  const auto segments =
-      pcl_wgicp::computeSegmentErrors(reference, estimate, pcl_wgicp::shortSegmentLengths(), 10);
+  const auto segments = pcl_wgicp::computeSegmentErrors(
+      reference, estimate, pcl_wgicp::shortSegmentLengths(), 10);
   ASSERT_FALSE(segments.empty());
   for (const auto& s : segments) {
     EXPECT_LE(s.last_frame, 76u);
@@ -301,14 +319,14 @@ TEST (OdometryMetrics, ShortSequenceNeedsShortSegments)
     EXPECT_LE(span, s.length + 0.7 + 1e-4);
     EXPECT_NEAR(s.translation_error, 0.01 * span / s.length, 1e-5);
   }
-  const auto drift = pcl_wgicp::computeSegmentDrift(reference, estimate,
-                                                    pcl_wgicp::shortSegmentLengths(), 10);
+  const auto drift = pcl_wgicp::computeSegmentDrift(
+      reference, estimate, pcl_wgicp::shortSegmentLengths(), 10);
   EXPECT_EQ(drift.num_segments, segments.size());
   EXPECT_GT(drift.translation_percent, 1.0);
   EXPECT_LT(drift.translation_percent, 1.0 * (1.0 + 0.7 / 5.0) + 1e-4);
 }
 
-TEST (OdometryMetrics, RelativePoseErrorOfOnePerturbedFrame)
+TEST(OdometryMetrics, RelativePoseErrorOfOnePerturbedFrame)
 {
   const PoseVector reference = curvyDrive(20, 5);
   PoseVector estimate = reference;
@@ -317,9 +335,10 @@ TEST (OdometryMetrics, RelativePoseErrorOfOnePerturbedFrame)
   estimate[12] = estimate[12] * pose(rotZ(M_PI / 180.0), Eigen::Vector3d::Zero()); // 1°
   const auto rpe = pcl_wgicp::computeRelativePoseErrors(reference, estimate);
   ASSERT_EQ(rpe.translation_m.size(), 19u);
-  // Frame 13 undoes the 1° turn, which also swings the next step t_13 by 1°: the error is
-  // exactly |Rz(−1°) t_13 − t_13|.
-  const Eigen::Vector3d t13 = (reference[12].inverse() * reference[13]).topRightCorner<3, 1>();
+  // Frame 13 undoes the 1° turn, which also swings the next step t_13 by 1°: the error
+  // is exactly |Rz(−1°) t_13 − t_13|.
+  const Eigen::Vector3d t13
+      = (reference[12].inverse() * reference[13]).topRightCorner<3, 1>();
   const double swing = (rotZ(-M_PI / 180.0) * t13 - t13).norm();
   EXPECT_GT(swing, 0.01);
   for (std::size_t k = 0; k < 19; ++k) {
@@ -334,7 +353,7 @@ TEST (OdometryMetrics, RelativePoseErrorOfOnePerturbedFrame)
   EXPECT_NEAR(summary.max, 0.1, 1e-9);
 }
 
-TEST (OdometryMetrics, AbsoluteTrajectoryErrorWithAndWithoutAlignment)
+TEST(OdometryMetrics, AbsoluteTrajectoryErrorWithAndWithoutAlignment)
 {
   const PoseVector reference = curvyDrive(200, 8);
   // A rigidly moved copy: unaligned error is large, aligned error vanishes.
@@ -342,16 +361,20 @@ TEST (OdometryMetrics, AbsoluteTrajectoryErrorWithAndWithoutAlignment)
   PoseVector moved;
   for (const auto& T : reference)
     moved.push_back(G * T);
-  EXPECT_GT(pcl_wgicp::computeAbsoluteTrajectoryError(reference, moved,
-                                                      pcl_wgicp::AteAlignment::NONE), 1.0);
-  EXPECT_LT(pcl_wgicp::computeAbsoluteTrajectoryError(reference, moved,
-                                                      pcl_wgicp::AteAlignment::RIGID), 1e-9);
+  EXPECT_GT(pcl_wgicp::computeAbsoluteTrajectoryError(
+                reference, moved, pcl_wgicp::AteAlignment::NONE),
+            1.0);
+  EXPECT_LT(pcl_wgicp::computeAbsoluteTrajectoryError(
+                reference, moved, pcl_wgicp::AteAlignment::RIGID),
+            1e-9);
   // A constant shift of 0.3 m: exactly 0.3 unaligned.
   PoseVector shifted = reference;
   for (auto& T : shifted)
     T.topRightCorner<3, 1>() += Eigen::Vector3d(0.0, 0.3, 0.0);
-  EXPECT_NEAR(pcl_wgicp::computeAbsoluteTrajectoryError(reference, shifted,
-                                                        pcl_wgicp::AteAlignment::NONE), 0.3, 1e-12);
+  EXPECT_NEAR(pcl_wgicp::computeAbsoluteTrajectoryError(
+                  reference, shifted, pcl_wgicp::AteAlignment::NONE),
+              0.3,
+              1e-12);
   // Alternating ±0.1 m noise along z cannot be aligned away: ATE stays 0.1.
   PoseVector noisy = reference;
   for (std::size_t i = 0; i < noisy.size(); ++i)
@@ -359,18 +382,19 @@ TEST (OdometryMetrics, AbsoluteTrajectoryErrorWithAndWithoutAlignment)
   EXPECT_NEAR(pcl_wgicp::computeAbsoluteTrajectoryError(reference, noisy), 0.1, 2e-3);
 }
 
-TEST (OdometryMetrics, SummaryAndBadInput)
+TEST(OdometryMetrics, SummaryAndBadInput)
 {
-  const auto s = pcl_wgicp::summarizeErrors({4.0, 1.0, 3.0, 2.0});
+  const auto s = pcl_wgicp::summarizeErrors({ 4.0, 1.0, 3.0, 2.0 });
   EXPECT_DOUBLE_EQ(s.mean, 2.5);
   EXPECT_DOUBLE_EQ(s.median, 2.5);
   EXPECT_DOUBLE_EQ(s.rmse, std::sqrt(7.5));
   EXPECT_DOUBLE_EQ(s.max, 4.0);
-  EXPECT_DOUBLE_EQ(pcl_wgicp::summarizeErrors({3.0, 1.0, 2.0}).median, 2.0);
+  EXPECT_DOUBLE_EQ(pcl_wgicp::summarizeErrors({ 3.0, 1.0, 2.0 }).median, 2.0);
   EXPECT_TRUE(std::isnan(pcl_wgicp::summarizeErrors({}).mean));
   const PoseVector a = straightLine(10), b = straightLine(9);
   EXPECT_THROW(pcl_wgicp::computeKittiDrift(a, b), std::invalid_argument);
   EXPECT_THROW(pcl_wgicp::computeRelativePoseErrors(a, b), std::invalid_argument);
   EXPECT_THROW(pcl_wgicp::computeAbsoluteTrajectoryError(a, b), std::invalid_argument);
-  EXPECT_THROW(pcl_wgicp::computeSegmentErrors(a, a, {1.0}, 0), std::invalid_argument);
+  EXPECT_THROW(pcl_wgicp::computeSegmentErrors(a, a, { 1.0 }, 0),
+               std::invalid_argument);
 }

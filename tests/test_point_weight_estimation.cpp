@@ -1,8 +1,8 @@
 // PointWeightEstimation: sizes, ranges, invalid points, model handling, and
 // covariances identical to the ones the registration computes itself.
+#include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
-#include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/wgicp.h>
 
 #include <gtest/gtest.h>

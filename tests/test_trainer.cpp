@@ -69,7 +69,9 @@ initialNetwork(train::Trainer& trainer)
 /** Mean pose loss of the sequence's consecutive pairs from the ground-truth guess
  * perturbed by a fixed offset. */
 double
-meanLoss(train::Trainer& trainer, const core::WeightNetwork<float>* net, const train::Sequence& seq)
+meanLoss(train::Trainer& trainer,
+         const core::WeightNetwork<float>* net,
+         const train::Sequence& seq)
 {
   double sum = 0.0;
   int n = 0;
@@ -77,7 +79,8 @@ meanLoss(train::Trainer& trainer, const core::WeightNetwork<float>* net, const t
     const Eigen::Matrix4d gt = train::relativePose(seq, t, t + 1);
     Eigen::Matrix4d guess = gt;
     guess(0, 3) += 0.3;
-    const train::PairResult r = trainer.runPair(net, *seq.clouds[t], *seq.clouds[t + 1], gt, guess, nullptr);
+    const train::PairResult r
+        = trainer.runPair(net, *seq.clouds[t], *seq.clouds[t + 1], gt, guess, nullptr);
     EXPECT_TRUE(r.converged) << t;
     sum += r.loss;
     ++n;
@@ -144,17 +147,22 @@ TEST(TrainerData, BadSequencesAreClearErrors)
     train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 0, 2, 0.5);
     ADD_FAILURE() << "a pose file of the wrong length must be refused";
   } catch (const SequenceError& e) {
-    EXPECT_NE(std::string(e.what()).find("3 poses for 2 frames"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("3 poses for 2 frames"), std::string::npos)
+        << e.what();
   }
-  saveKittiPoses((dir / "poses.txt").string(), PoseVector(2, Eigen::Matrix4d::Identity()));
-  EXPECT_THROW(train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 2, 5, 0.5),
-               SequenceError);
+  saveKittiPoses((dir / "poses.txt").string(),
+                 PoseVector(2, Eigen::Matrix4d::Identity()));
+  EXPECT_THROW(
+      train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 2, 5, 0.5),
+      SequenceError);
   const train::Sequence ok
       = train::loadRealSequence(dir.string(), (dir / "poses.txt").string(), 1, 99, 0.0);
   EXPECT_EQ(ok.clouds.size(), 1u) << "the range is clamped to the sequence";
   EXPECT_EQ(ok.clouds[0]->size(), 50u);
-  EXPECT_THROW(train::simulatorPath((dir / "poses.txt").string(), 0, 10), SequenceError);
-  EXPECT_THROW(train::simulatorPath((dir / "missing.txt").string(), 0, 1), SequenceError);
+  EXPECT_THROW(train::simulatorPath((dir / "poses.txt").string(), 0, 10),
+               SequenceError);
+  EXPECT_THROW(train::simulatorPath((dir / "missing.txt").string(), 0, 1),
+               SequenceError);
   EXPECT_EQ(train::simulatorPath("", 3, 5).size(), 5u);
   std::filesystem::remove_all(dir);
 }
@@ -233,7 +241,9 @@ TEST(Trainer, TinySeededRunLowersTheLossAndIsReproducible)
     used += history[e].train_pairs;
   EXPECT_GT(used, 14) << "most pairs should give a gradient";
   const double after = meanLoss(trainer, &net, *seq);
-  std::printf("tiny run: mean pair loss %.5f before, %.5f after %zu epochs\n", before, after,
+  std::printf("tiny run: mean pair loss %.5f before, %.5f after %zu epochs\n",
+              before,
+              after,
               history.size() - 1);
   EXPECT_LT(after, 0.9 * before) << "before " << before << " after " << after;
   double best_val = history[0].validation.loss;
@@ -252,9 +262,10 @@ TEST(Trainer, TinySeededRunLowersTheLossAndIsReproducible)
   EXPECT_TRUE(net2.getParameters() == net.getParameters());
 
   // The model round-trips through a file and drives the estimator.
-  const std::string path = (std::filesystem::temp_directory_path()
-                            / ("pcl_wgicp_tiny_" + std::to_string(::getpid()) + ".wgnn"))
-                               .string();
+  const std::string path
+      = (std::filesystem::temp_directory_path()
+         / ("pcl_wgicp_tiny_" + std::to_string(::getpid()) + ".wgnn"))
+            .string();
   core::saveModel(core::makeModel(net, core::pointFeatureNames(false), "tiny"), path);
   PointWeightEstimation<pcl::PointXYZ> est;
   est.setModel(path);

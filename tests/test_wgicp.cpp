@@ -1,5 +1,6 @@
-// WeightedGeneralizedIterativeClosestPoint as a drop-in for pcl::GeneralizedIterativeClosestPoint:
-// PCL's own GICP checks, accuracy on a real outdoor pair, parity with pcl::GICP.
+// WeightedGeneralizedIterativeClosestPoint as a drop-in for
+// pcl::GeneralizedIterativeClosestPoint: PCL's own GICP checks, accuracy on a real
+// outdoor pair, parity with pcl::GICP.
 #include <pcl_wgicp/wgicp.h>
 
 #include "registration_test_utils.h"
@@ -15,7 +16,8 @@ using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
 using WGICP = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT>;
 
-namespace {
+namespace
+{
 
 struct OutdoorPair {
   Cloud::Ptr source, target;
@@ -26,8 +28,10 @@ OutdoorPair
 loadOutdoorPair(float leaf)
 {
   OutdoorPair p;
-  p.source = voxelize<PointT>(loadPcd<PointT>(dataPath("outdoor_pair/251371071.pcd")), leaf);
-  p.target = voxelize<PointT>(loadPcd<PointT>(dataPath("outdoor_pair/251370668.pcd")), leaf);
+  p.source
+      = voxelize<PointT>(loadPcd<PointT>(dataPath("outdoor_pair/251371071.pcd")), leaf);
+  p.target
+      = voxelize<PointT>(loadPcd<PointT>(dataPath("outdoor_pair/251370668.pcd")), leaf);
   p.reference = readMatrix4(dataPath("outdoor_pair/T_target_source.txt"));
   return p;
 }
@@ -48,7 +52,7 @@ alignWgicp(const OutdoorPair& p, const Eigen::Matrix4d& guess, int threads = 2)
 } // namespace
 
 // PCL's test_registration GICP checks, on PCL's bunny clouds.
-TEST (WGICP, PclBunnyFitnessAndCaching)
+TEST(WGICP, PclBunnyFitnessAndCaching)
 {
   PCL_WGICP_REQUIRE_DATA("pcl_test/bun0.pcd");
   Cloud::Ptr src = loadPcd<PointT>(dataPath("pcl_test/bun0.pcd"));
@@ -84,10 +88,10 @@ TEST (WGICP, PclBunnyFitnessAndCaching)
   }
 
   // The guess test, asserting on the registration that used the guess.
-  Eigen::Isometry3f transform =
-      Eigen::Isometry3f(Eigen::AngleAxisf(0.25 * M_PI, Eigen::Vector3f::UnitX()) *
-                        Eigen::AngleAxisf(0.50 * M_PI, Eigen::Vector3f::UnitY()) *
-                        Eigen::AngleAxisf(0.33 * M_PI, Eigen::Vector3f::UnitZ()));
+  Eigen::Isometry3f transform
+      = Eigen::Isometry3f(Eigen::AngleAxisf(0.25 * M_PI, Eigen::Vector3f::UnitX())
+                          * Eigen::AngleAxisf(0.50 * M_PI, Eigen::Vector3f::UnitY())
+                          * Eigen::AngleAxisf(0.33 * M_PI, Eigen::Vector3f::UnitZ()));
   transform.translation() = Eigen::Vector3f(0.1, 0.2, 0.3);
   Cloud::Ptr transformed_tgt(new Cloud);
   pcl::transformPointCloud(*tgt, *transformed_tgt, transform.matrix());
@@ -102,7 +106,7 @@ TEST (WGICP, PclBunnyFitnessAndCaching)
   EXPECT_LT(reg_guess.getFitnessScore(), 1e-4);
 }
 
-TEST (WGICP, BaseClassFitnessScoreThroughLazyTree)
+TEST(WGICP, BaseClassFitnessScoreThroughLazyTree)
 {
   PCL_WGICP_REQUIRE_DATA("pcl_test/bun0.pcd");
   Cloud::Ptr src = loadPcd<PointT>(dataPath("pcl_test/bun0.pcd"));
@@ -118,7 +122,7 @@ TEST (WGICP, BaseClassFitnessScoreThroughLazyTree)
   EXPECT_LT(base->getFitnessScore(), 1e-4);
 }
 
-TEST (WGICP, OutdoorPairMatchesReferenceAtFineVoxel)
+TEST(WGICP, OutdoorPairMatchesReferenceAtFineVoxel)
 {
   PCL_WGICP_REQUIRE_DATA("outdoor_pair/251371071.pcd");
   const OutdoorPair p = loadOutdoorPair(0.1f);
@@ -133,7 +137,7 @@ TEST (WGICP, OutdoorPairMatchesReferenceAtFineVoxel)
   EXPECT_LT(rotationErrorDeg(T, other), 0.3);
 }
 
-TEST (WGICP, MatchesPclGicpWithoutWeights)
+TEST(WGICP, MatchesPclGicpWithoutWeights)
 {
   PCL_WGICP_REQUIRE_DATA("outdoor_pair/251371071.pcd");
   const OutdoorPair p = loadOutdoorPair(0.25f);
@@ -148,7 +152,7 @@ TEST (WGICP, MatchesPclGicpWithoutWeights)
   EXPECT_LT(rotationErrorDeg(T, T_pcl), 0.1);
 }
 
-TEST (WGICP, ConvergesFromForwardInverseAndPerturbedGuesses)
+TEST(WGICP, ConvergesFromForwardInverseAndPerturbedGuesses)
 {
   PCL_WGICP_REQUIRE_DATA("outdoor_pair/251371071.pcd");
   const OutdoorPair p = loadOutdoorPair(0.25f);
@@ -156,10 +160,10 @@ TEST (WGICP, ConvergesFromForwardInverseAndPerturbedGuesses)
 
   // Perturbed guesses around the solution, up to 1 m and 10 degrees.
   const Eigen::Matrix4d perturbations[] = {
-      makePose(10.0, 0.0, 0.0, Eigen::Vector3d(1.0, 0.0, 0.0)),
-      makePose(-10.0, 0.0, 0.0, Eigen::Vector3d(0.0, -1.0, 0.0)),
-      makePose(6.0, 3.0, -3.0, Eigen::Vector3d(0.5, 0.5, 0.3)),
-      makePose(0.0, 0.0, 0.0, Eigen::Vector3d(-0.7, 0.7, 0.0)),
+    makePose(10.0, 0.0, 0.0, Eigen::Vector3d(1.0, 0.0, 0.0)),
+    makePose(-10.0, 0.0, 0.0, Eigen::Vector3d(0.0, -1.0, 0.0)),
+    makePose(6.0, 3.0, -3.0, Eigen::Vector3d(0.5, 0.5, 0.3)),
+    makePose(0.0, 0.0, 0.0, Eigen::Vector3d(-0.7, 0.7, 0.0)),
   };
   for (const auto& P : perturbations) {
     const Eigen::Matrix4d T = alignWgicp(p, P * T0);
@@ -168,13 +172,13 @@ TEST (WGICP, ConvergesFromForwardInverseAndPerturbedGuesses)
   }
 
   // Inverse problem: target -> source gives the inverse transform.
-  OutdoorPair inv{p.target, p.source, p.reference.inverse()};
+  OutdoorPair inv{ p.target, p.source, p.reference.inverse() };
   const Eigen::Matrix4d Ti = alignWgicp(inv, Eigen::Matrix4d::Identity());
   EXPECT_LT(translationError(Ti, T0.inverse()), 0.02);
   EXPECT_LT(rotationErrorDeg(Ti, T0.inverse()), 0.15);
 }
 
-TEST (WGICP, ThreadCountDoesNotChangeTheResult)
+TEST(WGICP, ThreadCountDoesNotChangeTheResult)
 {
   PCL_WGICP_REQUIRE_DATA("outdoor_pair/251371071.pcd");
   const OutdoorPair p = loadOutdoorPair(0.5f);

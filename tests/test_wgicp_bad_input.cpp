@@ -1,5 +1,5 @@
-// Bad input to WeightedGeneralizedIterativeClosestPoint: a PCL_ERROR, hasConverged() == false,
-// a finite final transformation, never a crash.
+// Bad input to WeightedGeneralizedIterativeClosestPoint: a PCL_ERROR, hasConverged() ==
+// false, a finite final transformation, never a crash.
 #include <pcl_wgicp/wgicp.h>
 
 #include "registration_test_utils.h"
@@ -15,12 +15,14 @@ using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
 using WGICP = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT>;
 
-namespace {
+namespace
+{
 
 Cloud::Ptr
 goodCloud(unsigned seed)
 {
-  return makeStreetScan(seed, Eigen::Matrix4d::Identity(), Eigen::Vector3d::Zero(), 0.01, 300)
+  return makeStreetScan(
+             seed, Eigen::Matrix4d::Identity(), Eigen::Vector3d::Zero(), 0.01, 300)
       .cloud;
 }
 
@@ -34,12 +36,14 @@ expectCleanFailure(const std::function<void(WGICP&)>& setup, const std::string& 
   testing::internal::CaptureStderr();
   setup(reg);
   Cloud out;
-  const Eigen::Matrix4f guess = makePose(5, 0, 0, Eigen::Vector3d(0.1, 0, 0)).cast<float>();
+  const Eigen::Matrix4f guess
+      = makePose(5, 0, 0, Eigen::Vector3d(0.1, 0, 0)).cast<float>();
   reg.align(out, guess);
   const std::string err = testing::internal::GetCapturedStderr();
   EXPECT_FALSE(reg.hasConverged()) << message;
   EXPECT_TRUE(reg.getFinalTransformation().allFinite()) << message;
-  EXPECT_NE(err.find("pcl_wgicp"), std::string::npos) << "no PCL_ERROR for: " << message;
+  EXPECT_NE(err.find("pcl_wgicp"), std::string::npos)
+      << "no PCL_ERROR for: " << message;
   EXPECT_NE(err.find(message), std::string::npos) << "stderr was: " << err;
 }
 
@@ -56,19 +60,23 @@ nanCloud(std::size_t n)
 
 } // namespace
 
-TEST (WGICP, EmptyClouds)
+TEST(WGICP, EmptyClouds)
 {
-  expectCleanFailure([](WGICP& r) { r.setInputSource(Cloud::Ptr(new Cloud)); }, "source cloud is empty");
-  expectCleanFailure([](WGICP& r) { r.setInputTarget(Cloud::Ptr(new Cloud)); }, "target cloud is empty");
+  expectCleanFailure([](WGICP& r) { r.setInputSource(Cloud::Ptr(new Cloud)); },
+                     "source cloud is empty");
+  expectCleanFailure([](WGICP& r) { r.setInputTarget(Cloud::Ptr(new Cloud)); },
+                     "target cloud is empty");
 }
 
-TEST (WGICP, AllNaNClouds)
+TEST(WGICP, AllNaNClouds)
 {
-  expectCleanFailure([](WGICP& r) { r.setInputSource(nanCloud(100)); }, "no finite points");
-  expectCleanFailure([](WGICP& r) { r.setInputTarget(nanCloud(100)); }, "no finite points");
+  expectCleanFailure([](WGICP& r) { r.setInputSource(nanCloud(100)); },
+                     "no finite points");
+  expectCleanFailure([](WGICP& r) { r.setInputTarget(nanCloud(100)); },
+                     "no finite points");
 }
 
-TEST (WGICP, SomeNaNPointsAreSkipped)
+TEST(WGICP, SomeNaNPointsAreSkipped)
 {
   Cloud::Ptr src = goodCloud(1);
   Cloud::Ptr tgt = goodCloud(2);
@@ -85,27 +93,31 @@ TEST (WGICP, SomeNaNPointsAreSkipped)
   reg.align(out);
   EXPECT_TRUE(reg.hasConverged());
   EXPECT_TRUE(reg.getFinalTransformation().allFinite());
-  EXPECT_LT(translationError(reg.getFinalTransformation().cast<double>(), Eigen::Matrix4d::Identity()),
+  EXPECT_LT(translationError(reg.getFinalTransformation().cast<double>(),
+                             Eigen::Matrix4d::Identity()),
             0.02);
 }
 
-TEST (WGICP, TinyCloudsAndKLargerThanTheCloud)
+TEST(WGICP, TinyCloudsAndKLargerThanTheCloud)
 {
   Cloud::Ptr three(new Cloud);
   three->push_back(PointT(0, 0, 0));
   three->push_back(PointT(1, 0, 0));
   three->push_back(PointT(0, 1, 0));
-  expectCleanFailure([&](WGICP& r) { r.setInputSource(three); }, "source cloud has only 3");
-  expectCleanFailure([&](WGICP& r) { r.setInputTarget(three); }, "k (setCorrespondenceRandomness) is 20");
+  expectCleanFailure([&](WGICP& r) { r.setInputSource(three); },
+                     "source cloud has only 3");
+  expectCleanFailure([&](WGICP& r) { r.setInputTarget(three); },
+                     "k (setCorrespondenceRandomness) is 20");
   expectCleanFailure([](WGICP& r) { r.setCorrespondenceRandomness(100000); },
                      "k (setCorrespondenceRandomness) is 100000");
 }
 
-TEST (WGICP, WeightsOfTheWrongSizeOrRange)
+TEST(WGICP, WeightsOfTheWrongSizeOrRange)
 {
   const std::size_t n = goodCloud(1)->size();
-  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(std::vector<float>(n - 1, 1.0f)); },
-                     "source weights have");
+  expectCleanFailure(
+      [&](WGICP& r) { r.setSourceWeights(std::vector<float>(n - 1, 1.0f)); },
+      "source weights have");
   expectCleanFailure([&](WGICP& r) { r.setTargetWeights(std::vector<float>(3, 1.0f)); },
                      "target weights have 3 entries");
   auto with = [n](float bad) {
@@ -113,31 +125,38 @@ TEST (WGICP, WeightsOfTheWrongSizeOrRange)
     w[n / 2] = bad;
     return w;
   };
-  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(with(std::nanf(""))); }, "must be finite and in [0, 1]");
-  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(with(-0.5f)); }, "must be finite and in [0, 1]");
-  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(with(1.5f)); }, "must be finite and in [0, 1]");
+  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(with(std::nanf(""))); },
+                     "must be finite and in [0, 1]");
+  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(with(-0.5f)); },
+                     "must be finite and in [0, 1]");
+  expectCleanFailure([&](WGICP& r) { r.setSourceWeights(with(1.5f)); },
+                     "must be finite and in [0, 1]");
   // Zero weight everywhere leaves nothing to align.
   expectCleanFailure([&](WGICP& r) { r.setSourceWeights(std::vector<float>(n, 0.0f)); },
                      "too few correspondences");
 }
 
-TEST (WGICP, RejectionRatioOutOfRange)
+TEST(WGICP, RejectionRatioOutOfRange)
 {
   expectCleanFailure([](WGICP& r) { r.setRejectionRatio(-0.1); }, "rejection ratio");
   expectCleanFailure([](WGICP& r) { r.setRejectionRatio(1.0); }, "rejection ratio");
 }
 
-TEST (WGICP, WrongCovariancesAndSettings)
+TEST(WGICP, WrongCovariancesAndSettings)
 {
   expectCleanFailure(
-      [](WGICP& r) { r.setSourceCovariances(WGICP::MatricesVectorPtr(new WGICP::MatricesVector(5))); },
+      [](WGICP& r) {
+        r.setSourceCovariances(WGICP::MatricesVectorPtr(new WGICP::MatricesVector(5)));
+      },
       "source covariances have 5 entries");
-  expectCleanFailure([](WGICP& r) { r.setSoftCorrespondences(0); }, "soft correspondences");
+  expectCleanFailure([](WGICP& r) { r.setSoftCorrespondences(0); },
+                     "soft correspondences");
   expectCleanFailure([](WGICP& r) { r.setSoftCorrespondenceScale(-1.0); }, "tau");
-  expectCleanFailure([](WGICP& r) { r.setMaxCorrespondenceDistance(1e-9); }, "too few correspondences");
+  expectCleanFailure([](WGICP& r) { r.setMaxCorrespondenceDistance(1e-9); },
+                     "too few correspondences");
 }
 
-TEST (WGICP, NotConvergedWhenTheIterationLimitIsHit)
+TEST(WGICP, NotConvergedWhenTheIterationLimitIsHit)
 {
   WGICP reg;
   reg.setInputSource(goodCloud(1));
@@ -151,7 +170,7 @@ TEST (WGICP, NotConvergedWhenTheIterationLimitIsHit)
   // pcl::GeneralizedIterativeClosestPoint reports this case as converged.
 }
 
-TEST (WGICP, NoTargetGiven)
+TEST(WGICP, NoTargetGiven)
 {
   WGICP reg;
   reg.setInputSource(goodCloud(1));

@@ -1,4 +1,5 @@
-// The PCL-free core of the registration: SE(3), covariances, kd-tree, factor, LM solver.
+// The PCL-free core of the registration: SE(3), covariances, kd-tree, factor, LM
+// solver.
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/kdtree.h>
 #include <pcl_wgicp/core/lm_solver.h>
@@ -14,7 +15,8 @@
 
 using namespace pcl_wgicp::core;
 
-namespace {
+namespace
+{
 
 KdTree::Points
 randomPlanes(unsigned seed, int n)
@@ -25,9 +27,15 @@ randomPlanes(unsigned seed, int n)
   KdTree::Points pts;
   for (int i = 0; i < n; ++i) {
     switch (i % 3) {
-    case 0: pts.emplace_back(u(rng), u(rng), noise(rng)); break;
-    case 1: pts.emplace_back(5.0f + noise(rng), u(rng), u(rng)); break;
-    default: pts.emplace_back(u(rng), 5.0f + noise(rng), u(rng)); break;
+    case 0:
+      pts.emplace_back(u(rng), u(rng), noise(rng));
+      break;
+    case 1:
+      pts.emplace_back(5.0f + noise(rng), u(rng), u(rng));
+      break;
+    default:
+      pts.emplace_back(u(rng), 5.0f + noise(rng), u(rng));
+      break;
     }
   }
   return pts;
@@ -37,9 +45,9 @@ Eigen::Matrix4d
 pose(double yaw, double pitch, double roll, const Eigen::Vector3d& t)
 {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+  T.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())
+                             * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY())
+                             * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
                                 .toRotationMatrix();
   T.topRightCorner<3, 1>() = t;
   return T;
@@ -52,10 +60,11 @@ struct Problem {
   std::vector<int> active;
   KdTree target_tree;
 
-  FactorInput
-  input() const
+  FactorInput input() const
   {
-    return {&source, &source_cov, &source_w, &active, &target, &target_cov, &target_w};
+    return {
+      &source, &source_cov, &source_w, &active, &target, &target_cov, &target_w
+    };
   }
 };
 
@@ -67,8 +76,9 @@ makeProblem(Problem& p, const Eigen::Matrix4d& T_true)
   const KdTree::Points world = randomPlanes(2, 1500);
   const Eigen::Matrix4d inv = T_true.inverse();
   for (const auto& q : world)
-    p.source.push_back((inv.topLeftCorner<3, 3>() * q.cast<double>() + inv.topRightCorner<3, 1>())
-                           .cast<float>());
+    p.source.push_back(
+        (inv.topLeftCorner<3, 3>() * q.cast<double>() + inv.topRightCorner<3, 1>())
+            .cast<float>());
   KdTree source_tree;
   source_tree.build(p.source);
   p.target_tree.build(p.target);
@@ -82,25 +92,28 @@ makeProblem(Problem& p, const Eigen::Matrix4d& T_true)
 
 } // namespace
 
-TEST (WGICPCore, Se3ExpLogRoundTrip)
+TEST(WGICPCore, Se3ExpLogRoundTrip)
 {
   Vector6d xi;
   xi << 0.3, -0.2, 0.1, 1.0, -2.0, 0.5;
   const Eigen::Matrix4d T = expSE3(xi);
   EXPECT_LT((logSE3(T) - xi).norm(), 1e-12);
-  EXPECT_LT((T.topLeftCorner<3, 3>().transpose() * T.topLeftCorner<3, 3>() -
-             Eigen::Matrix3d::Identity()).norm(),
+  EXPECT_LT((T.topLeftCorner<3, 3>().transpose() * T.topLeftCorner<3, 3>()
+             - Eigen::Matrix3d::Identity())
+                .norm(),
             1e-12);
   const Eigen::Vector3d a(1, 2, 3), b(-1, 0.5, 2);
   EXPECT_LT((skew(a) * b - a.cross(b)).norm(), 1e-15);
   // Small angles go through the Taylor branch and stay accurate.
   const Eigen::Vector3d tiny(1e-8, -2e-8, 3e-8);
-  EXPECT_LT((expSO3(tiny) - Eigen::AngleAxisd(tiny.norm(), tiny.normalized()).toRotationMatrix()).norm(),
+  EXPECT_LT((expSO3(tiny)
+             - Eigen::AngleAxisd(tiny.norm(), tiny.normalized()).toRotationMatrix())
+                .norm(),
             1e-15);
   EXPECT_NEAR(rotationAngle(expSO3(Eigen::Vector3d(0, 0, 0.7))), 0.7, 1e-12);
 }
 
-TEST (WGICPCore, RegularisedCovarianceMatchesPclSvdConstruction)
+TEST(WGICPCore, RegularisedCovarianceMatchesPclSvdConstruction)
 {
   const KdTree::Points pts = randomPlanes(3, 300);
   std::vector<int> idx(20);
@@ -112,18 +125,21 @@ TEST (WGICPCore, RegularisedCovarianceMatchesPclSvdConstruction)
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU);
   Eigen::Matrix3d expected = Eigen::Matrix3d::Zero();
   for (int k = 0; k < 3; ++k)
-    expected += (k == 2 ? 1e-3 : 1.0) * svd.matrixU().col(k) * svd.matrixU().col(k).transpose();
+    expected += (k == 2 ? 1e-3 : 1.0) * svd.matrixU().col(k)
+                * svd.matrixU().col(k).transpose();
   const NeighbourhoodEigen e = decomposeCovariance(C);
-  EXPECT_LT((regularizedCovariance(e.normal, 1e-3) - expected).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((regularizedCovariance(e.normal, 1e-3) - expected).cwiseAbs().maxCoeff(),
+            1e-9);
   EXPECT_GT(std::abs(e.normal.z()), 0.99); // the plane's normal
   EXPECT_LE(e.eigenvalues(0), e.eigenvalues(1));
   EXPECT_LE(e.eigenvalues(1), e.eigenvalues(2));
 }
 
-TEST (WGICPCore, KdTreeAgreesWithBruteForce)
+TEST(WGICPCore, KdTreeAgreesWithBruteForce)
 {
   KdTree::Points pts = randomPlanes(4, 2000);
-  pts[7] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()); // skipped
+  pts[7]
+      = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()); // skipped
   KdTree tree;
   tree.build(pts);
   EXPECT_EQ(tree.size(), pts.size() - 1);
@@ -153,7 +169,7 @@ TEST (WGICPCore, KdTreeAgreesWithBruteForce)
   }
 }
 
-TEST (WGICPCore, DeterministicReduceIsIndependentOfThreads)
+TEST(WGICPCore, DeterministicReduceIsIndependentOfThreads)
 {
   std::vector<double> v(100000);
   std::mt19937 rng(6);
@@ -161,19 +177,20 @@ TEST (WGICPCore, DeterministicReduceIsIndependentOfThreads)
   for (auto& x : v)
     x = u(rng) * 1e6;
   auto sum = [&](int threads) {
-    return deterministicReduce(static_cast<int>(v.size()), threads, 0.0, [&](int b, int e, double& acc) {
-      for (int i = b; i < e; ++i)
-        acc += v[i];
-    });
+    return deterministicReduce(
+        static_cast<int>(v.size()), threads, 0.0, [&](int b, int e, double& acc) {
+          for (int i = b; i < e; ++i)
+            acc += v[i];
+        });
   };
   const double s1 = sum(1);
   EXPECT_EQ(s1, sum(2));
   EXPECT_EQ(s1, sum(3));
 }
 
-TEST (WGICPCore, FactorGradientAndHessianMatchFiniteDifferences)
+TEST(WGICPCore, FactorGradientAndHessianMatchFiniteDifferences)
 {
-  for (int kd : {1, 4}) {
+  for (int kd : { 1, 4 }) {
     Problem p;
     makeProblem(p, pose(0.05, 0.01, -0.02, Eigen::Vector3d(0.2, -0.1, 0.05)));
     FactorSettings settings;
@@ -189,16 +206,22 @@ TEST (WGICPCore, FactorGradientAndHessianMatchFiniteDifferences)
     for (int k = 0; k < 6; ++k) {
       Vector6d xi = Vector6d::Zero();
       xi[k] = h;
-      const double ep = factor.evaluate(expSE3(xi) * T), em = factor.evaluate(expSE3(-xi) * T);
-      EXPECT_NEAR((ep - em) / (2 * h), 2 * sys.g[k], 1e-5 * std::max(1.0, std::abs(2 * sys.g[k])))
+      const double ep = factor.evaluate(expSE3(xi) * T),
+                   em = factor.evaluate(expSE3(-xi) * T);
+      EXPECT_NEAR((ep - em) / (2 * h),
+                  2 * sys.g[k],
+                  1e-5 * std::max(1.0, std::abs(2 * sys.g[k])))
           << "kd " << kd << " component " << k;
       // d is linear in the translation part, so there H is the exact half-Hessian
       // (in rotation it is the Gauss-Newton approximation).
       if (k >= 3) {
-        EXPECT_NEAR((ep - 2 * sys.cost + em) / (h * h), 2 * sys.H(k, k), 1e-3 * std::abs(2 * sys.H(k, k)));
+        EXPECT_NEAR((ep - 2 * sys.cost + em) / (h * h),
+                    2 * sys.H(k, k),
+                    1e-3 * std::abs(2 * sys.H(k, k)));
       }
     }
-    EXPECT_LT((sys.H - sys.H.transpose()).cwiseAbs().maxCoeff(), 1e-9 * sys.H.cwiseAbs().maxCoeff());
+    EXPECT_LT((sys.H - sys.H.transpose()).cwiseAbs().maxCoeff(),
+              1e-9 * sys.H.cwiseAbs().maxCoeff());
     // Soft weights are a softmax: each source's omegas sum to one.
     if (kd > 1) {
       for (std::size_t s = 0; s < p.active.size(); s += 97) {
@@ -212,9 +235,10 @@ TEST (WGICPCore, FactorGradientAndHessianMatchFiniteDifferences)
   }
 }
 
-TEST (WGICPCore, LevenbergMarquardtRecoversAKnownTransform)
+TEST(WGICPCore, LevenbergMarquardtRecoversAKnownTransform)
 {
-  const Eigen::Matrix4d T_true = pose(0.08, -0.02, 0.03, Eigen::Vector3d(0.4, -0.3, 0.1));
+  const Eigen::Matrix4d T_true
+      = pose(0.08, -0.02, 0.03, Eigen::Vector3d(0.4, -0.3, 0.1));
   Problem p;
   makeProblem(p, T_true);
   WgicpFactor factor(p.input(), kdTreeSearch(p.target_tree), FactorSettings());
@@ -223,8 +247,11 @@ TEST (WGICPCore, LevenbergMarquardtRecoversAKnownTransform)
   lm.translation_epsilon = 1e-7;
   const LmResult r = solveLevenbergMarquardt(factor, Eigen::Matrix4d::Identity(), lm);
   EXPECT_EQ(r.status, LmStatus::converged);
-  EXPECT_LT((r.transformation.topRightCorner<3, 1>() - T_true.topRightCorner<3, 1>()).norm(), 2e-3);
-  EXPECT_LT(rotationAngle(r.transformation.topLeftCorner<3, 3>().transpose() * T_true.topLeftCorner<3, 3>()),
+  EXPECT_LT(
+      (r.transformation.topRightCorner<3, 1>() - T_true.topRightCorner<3, 1>()).norm(),
+      2e-3);
+  EXPECT_LT(rotationAngle(r.transformation.topLeftCorner<3, 3>().transpose()
+                          * T_true.topLeftCorner<3, 3>()),
             2e-4);
   // Iteration limit without convergence is reported as such.
   LmSettings one = lm;

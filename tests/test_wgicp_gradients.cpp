@@ -13,12 +13,15 @@
 #include <random>
 #include <vector>
 
-namespace {
+namespace
+{
 
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
-using WGICP = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT, double>;
-using WGICPf = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT, float>;
+using WGICP
+    = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT, double>;
+using WGICPf
+    = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT, float>;
 using pcl_wgicp::core::Vector6d;
 
 /** A point on a floor, two walls, a box and a slanted panel, in metres. */
@@ -28,19 +31,19 @@ roomPoint(std::mt19937& rng)
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double a = u(rng), b = u(rng), which = u(rng);
   if (which < 0.35)
-    return {-3.0 + 6.0 * a, -3.0 + 6.0 * b, 0.0};
+    return { -3.0 + 6.0 * a, -3.0 + 6.0 * b, 0.0 };
   if (which < 0.55)
-    return {3.0, -3.0 + 6.0 * a, 2.5 * b};
+    return { 3.0, -3.0 + 6.0 * a, 2.5 * b };
   if (which < 0.75)
-    return {-3.0 + 6.0 * a, 3.0, 2.5 * b};
+    return { -3.0 + 6.0 * a, 3.0, 2.5 * b };
   if (which < 0.9)
     return a < 0.5 ? Eigen::Vector3d(-1.5 + 2.0 * a, -1.5 + b, 1.0)
                    : Eigen::Vector3d(-1.5 + b, -1.5, 2.0 * (a - 0.5));
-  return {-2.5 + 1.5 * a, 1.0 + b, 0.4 + 0.5 * a + 0.3 * b};
+  return { -2.5 + 1.5 * a, 1.0 + b, 0.4 + 0.5 * a + 0.3 * b };
 }
 
 struct Pair {
-  Cloud::Ptr source{new Cloud}, target{new Cloud};
+  Cloud::Ptr source{ new Cloud }, target{ new Cloud };
   std::vector<float> wa, wb;
   Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();
 };
@@ -53,15 +56,23 @@ makePair(int n, unsigned seed = 22)
   std::normal_distribution<double> noise(0.0, 0.005);
   std::uniform_real_distribution<float> weight(0.4f, 1.0f);
   p.T_gt = pcl_wgicp::core::leftPerturb(
-      (Vector6d() << 0.02, -0.03, 0.05, 0.15, -0.1, 0.05).finished(), Eigen::Matrix4d::Identity());
+      (Vector6d() << 0.02, -0.03, 0.05, 0.15, -0.1, 0.05).finished(),
+      Eigen::Matrix4d::Identity());
   const Eigen::Matrix4d inv = p.T_gt.inverse();
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d w = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-    const Eigen::Vector3d a = inv.topLeftCorner<3, 3>() * w + inv.topRightCorner<3, 1>();
-    p.source->push_back(PointT(static_cast<float>(a.x()), static_cast<float>(a.y()), static_cast<float>(a.z())));
+    const Eigen::Vector3d w
+        = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d a
+        = inv.topLeftCorner<3, 3>() * w + inv.topRightCorner<3, 1>();
+    p.source->push_back(PointT(static_cast<float>(a.x()),
+                               static_cast<float>(a.y()),
+                               static_cast<float>(a.z())));
     p.wa.push_back(weight(rng));
-    const Eigen::Vector3d b = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-    p.target->push_back(PointT(static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z())));
+    const Eigen::Vector3d b
+        = roomPoint(rng) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    p.target->push_back(PointT(static_cast<float>(b.x()),
+                               static_cast<float>(b.y()),
+                               static_cast<float>(b.z())));
     p.wb.push_back(weight(rng));
   }
   return p;
@@ -86,17 +97,19 @@ configure(Reg& reg, const Pair& p, int k_d, double epsilon = 1e-12)
 bool
 allFinite(const WGICP& reg)
 {
-  return reg.getPoseJacobianSourceWeights().allFinite() &&
-         reg.getPoseJacobianTargetWeights().allFinite() &&
-         reg.getPoseJacobianSourcePoints().allFinite();
+  return reg.getPoseJacobianSourceWeights().allFinite()
+         && reg.getPoseJacobianTargetWeights().allFinite()
+         && reg.getPoseJacobianSourcePoints().allFinite();
 }
 
-class WgicpGradients : public ::testing::TestWithParam<int> {};
+class WgicpGradients : public ::testing::TestWithParam<int>
+{
+};
 
 } // namespace
 
 // Shapes, validity diagnostics and backpropagate == J^T dL/dxi.
-TEST_P (WgicpGradients, TightAlignGivesConsistentGradients)
+TEST_P(WgicpGradients, TightAlignGivesConsistentGradients)
 {
   const Pair p = makePair(300);
   WGICP reg;
@@ -106,7 +119,8 @@ TEST_P (WgicpGradients, TightAlignGivesConsistentGradients)
   ASSERT_TRUE(reg.hasConverged()) << pcl_wgicp::core::toString(reg.getSolverStatus());
   ASSERT_TRUE(reg.computeGradients());
   EXPECT_LE(reg.getGradientStepNorm(), pcl_wgicp::core::kMaxFixedPointStep);
-  EXPECT_GE(reg.getGradientReciprocalCondition(), pcl_wgicp::core::kMinReciprocalCondition);
+  EXPECT_GE(reg.getGradientReciprocalCondition(),
+            pcl_wgicp::core::kMinReciprocalCondition);
   const Eigen::MatrixXd& Jwa = reg.getPoseJacobianSourceWeights();
   const Eigen::MatrixXd& Jwb = reg.getPoseJacobianTargetWeights();
   const Eigen::MatrixXd& Ja = reg.getPoseJacobianSourcePoints();
@@ -136,7 +150,7 @@ TEST_P (WgicpGradients, TightAlignGivesConsistentGradients)
 // End to end: re-align after changing one weight (warm-started at T*) and
 // compare the pose change with the Jacobian column. The solver's own
 // tolerance (1e-12) and the float weights bound the agreement, hence 1e-3.
-TEST_P (WgicpGradients, JacobianPredictsRealignment)
+TEST_P(WgicpGradients, JacobianPredictsRealignment)
 {
   const Pair p = makePair(300);
   WGICP reg;
@@ -158,15 +172,16 @@ TEST_P (WgicpGradients, JacobianPredictsRealignment)
     EXPECT_TRUE(r.hasConverged());
     return Eigen::Matrix4d(r.getFinalTransformation());
   };
-  const float h = 1.0f / 256.0f;  // exact in float for weights in [0.4, 1]
-  for (int k : {3, 77, 150}) {
+  const float h = 1.0f / 256.0f; // exact in float for weights in [0.4, 1]
+  for (int k : { 3, 77, 150 }) {
     std::vector<float> wa = p.wa;
     wa[k] = p.wa[k] + h;
     const Eigen::Matrix4d Tp = realign(wa, p.wb);
     wa[k] = p.wa[k] - h;
     const Eigen::Matrix4d Tm = realign(wa, p.wb);
-    const Vector6d fd = (pcl_wgicp::core::logSE3(Tp * T0.inverse()) -
-                         pcl_wgicp::core::logSE3(Tm * T0.inverse())) / (2.0 * h);
+    const Vector6d fd = (pcl_wgicp::core::logSE3(Tp * T0.inverse())
+                         - pcl_wgicp::core::logSE3(Tm * T0.inverse()))
+                        / (2.0 * h);
     EXPECT_LE((fd - Jwa.col(k)).norm(), 1e-3 * fd.norm()) << "source weight " << k;
   }
   // The most influential target weight.
@@ -177,13 +192,14 @@ TEST_P (WgicpGradients, JacobianPredictsRealignment)
   const Eigen::Matrix4d Tp = realign(p.wa, wb);
   wb[j] = p.wb[j] - h;
   const Eigen::Matrix4d Tm = realign(p.wa, wb);
-  const Vector6d fd = (pcl_wgicp::core::logSE3(Tp * T0.inverse()) -
-                       pcl_wgicp::core::logSE3(Tm * T0.inverse())) / (2.0 * h);
+  const Vector6d fd = (pcl_wgicp::core::logSE3(Tp * T0.inverse())
+                       - pcl_wgicp::core::logSE3(Tm * T0.inverse()))
+                      / (2.0 * h);
   EXPECT_LE((fd - Jwb.col(j)).norm(), 1e-3 * fd.norm()) << "target weight " << j;
 }
 
 // Rejected points (setRejectionRatio) get zero columns.
-TEST_P (WgicpGradients, RejectedPointsHaveZeroColumns)
+TEST_P(WgicpGradients, RejectedPointsHaveZeroColumns)
 {
   const Pair p = makePair(300);
   WGICP reg;
@@ -203,9 +219,9 @@ TEST_P (WgicpGradients, RejectedPointsHaveZeroColumns)
     if (!source_active[i]) {
       ++rejected_source;
       EXPECT_EQ(reg.getPoseJacobianSourceWeights().col(i).norm(), 0.0) << i;
-      EXPECT_EQ(reg.getPoseJacobianSourcePoints().middleCols<3>(3 * i).norm(), 0.0) << i;
-    }
-    else if (reg.getPoseJacobianSourceWeights().col(i).norm() > 0.0) {
+      EXPECT_EQ(reg.getPoseJacobianSourcePoints().middleCols<3>(3 * i).norm(), 0.0)
+          << i;
+    } else if (reg.getPoseJacobianSourceWeights().col(i).norm() > 0.0) {
       ++nonzero_active;
     }
     if (!target_active[i]) {
@@ -232,18 +248,19 @@ INSTANTIATE_TEST_SUITE_P(WGICP,
                          WgicpGradients,
                          ::testing::Values(1, 4),
                          [](const ::testing::TestParamInfo<int>& info) {
-                           return info.param == 1 ? std::string("Hard") : std::string("Soft");
+                           return info.param == 1 ? std::string("Hard")
+                                                  : std::string("Soft");
                          });
 
 // Not converged, loosely converged, degenerate or never aligned: false, and
 // nothing returned contains a NaN.
-TEST (WGICP, GradientsRefusedWhenInvalid)
+TEST(WGICP, GradientsRefusedWhenInvalid)
 {
   // The refusals print PCL_ERRORs naming the reason; keep them visible in the log.
   const Pair p = makePair(300);
   {
     WGICP reg;
-    EXPECT_FALSE(reg.computeGradients());  // no align
+    EXPECT_FALSE(reg.computeGradients()); // no align
     EXPECT_FALSE(reg.backpropagate(Eigen::Matrix4d::Ones()).valid);
   }
   {
@@ -334,7 +351,7 @@ TEST (WGICP, GradientsRefusedWhenInvalid)
 }
 
 // Scalar = float works too, and agrees with double to float accuracy.
-TEST (WGICP, GradientsWithFloatScalar)
+TEST(WGICP, GradientsWithFloatScalar)
 {
   const Pair p = makePair(300);
   WGICP reg;

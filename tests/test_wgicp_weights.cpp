@@ -1,4 +1,5 @@
-// Weights, rejection and soft correspondences of WeightedGeneralizedIterativeClosestPoint.
+// Weights, rejection and soft correspondences of
+// WeightedGeneralizedIterativeClosestPoint.
 #include <pcl_wgicp/wgicp.h>
 
 #include "registration_test_utils.h"
@@ -14,11 +15,13 @@ using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
 using WGICP = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<PointT, PointT>;
 
-namespace {
+namespace
+{
 
 // Target at the world frame; the source sensor sits at T_true^-1, so aligning
 // source -> target should give T_true. The car moves 1.2 m between the scans.
-const Eigen::Matrix4d T_true = makePose(3.0, 0.5, -0.3, Eigen::Vector3d(0.6, 0.2, 0.05));
+const Eigen::Matrix4d T_true
+    = makePose(3.0, 0.5, -0.3, Eigen::Vector3d(0.6, 0.2, 0.05));
 
 struct PassingCar {
   SyntheticScan source, target;
@@ -44,7 +47,7 @@ staticOnly(const SyntheticScan& scan)
 
 } // namespace
 
-TEST (WGICP, ZeroWeightsOnAMovingCarRecoverTheEgoMotion)
+TEST(WGICP, ZeroWeightsOnAMovingCarRecoverTheEgoMotion)
 {
   const PassingCar p = makePassingCar();
   Cloud out;
@@ -69,14 +72,16 @@ TEST (WGICP, ZeroWeightsOnAMovingCarRecoverTheEgoMotion)
   EXPECT_LT(translationError(T_weighted, T_true), 0.01);
   EXPECT_LT(rotationErrorDeg(T_weighted, T_true), 0.05);
   EXPECT_GT(translationError(T_plain, T_true), 0.02);
-  EXPECT_GT(translationError(T_plain, T_true), 5 * translationError(T_weighted, T_true));
+  EXPECT_GT(translationError(T_plain, T_true),
+            5 * translationError(T_weighted, T_true));
 }
 
-TEST (WGICP, WeightFieldIsPickedUp)
+TEST(WGICP, WeightFieldIsPickedUp)
 {
   const PassingCar p = makePassingCar();
   auto withWeights = [](const SyntheticScan& scan) {
-    pcl::PointCloud<pcl_wgicp::PointXYZW>::Ptr c(new pcl::PointCloud<pcl_wgicp::PointXYZW>);
+    pcl::PointCloud<pcl_wgicp::PointXYZW>::Ptr c(
+        new pcl::PointCloud<pcl_wgicp::PointXYZW>);
     for (std::size_t i = 0; i < scan.cloud->size(); ++i) {
       pcl_wgicp::PointXYZW q;
       q.x = (*scan.cloud)[i].x;
@@ -87,7 +92,8 @@ TEST (WGICP, WeightFieldIsPickedUp)
     }
     return c;
   };
-  pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl_wgicp::PointXYZW, pcl_wgicp::PointXYZW>
+  pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl_wgicp::PointXYZW,
+                                                      pcl_wgicp::PointXYZW>
       from_field;
   from_field.setInputSource(withWeights(p.source));
   from_field.setInputTarget(withWeights(p.target));
@@ -103,29 +109,35 @@ TEST (WGICP, WeightFieldIsPickedUp)
   Cloud out;
   explicit_weights.align(out);
   // Same inputs, same arithmetic: the same pose.
-  EXPECT_LT((from_field.getFinalTransformation() - explicit_weights.getFinalTransformation())
-                .cwiseAbs()
-                .maxCoeff(),
-            1e-6);
-  EXPECT_LT(translationError(from_field.getFinalTransformation().cast<double>(), T_true), 0.01);
+  EXPECT_LT(
+      (from_field.getFinalTransformation() - explicit_weights.getFinalTransformation())
+          .cwiseAbs()
+          .maxCoeff(),
+      1e-6);
+  EXPECT_LT(
+      translationError(from_field.getFinalTransformation().cast<double>(), T_true),
+      0.01);
 
   // The PointWeight-cloud overload is the same as the vector one.
-  pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr ws(new pcl::PointCloud<pcl_wgicp::PointWeight>);
+  pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr ws(
+      new pcl::PointCloud<pcl_wgicp::PointWeight>);
   for (float w : staticOnly(p.source))
-    ws->push_back(pcl_wgicp::PointWeight{w});
-  pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr wt(new pcl::PointCloud<pcl_wgicp::PointWeight>);
+    ws->push_back(pcl_wgicp::PointWeight{ w });
+  pcl::PointCloud<pcl_wgicp::PointWeight>::Ptr wt(
+      new pcl::PointCloud<pcl_wgicp::PointWeight>);
   for (float w : staticOnly(p.target))
-    wt->push_back(pcl_wgicp::PointWeight{w});
+    wt->push_back(pcl_wgicp::PointWeight{ w });
   WGICP cloud_weights;
   cloud_weights.setInputSource(p.source.cloud);
   cloud_weights.setInputTarget(p.target.cloud);
   cloud_weights.setSourceWeights(ws);
   cloud_weights.setTargetWeights(wt);
   cloud_weights.align(out);
-  EXPECT_EQ(cloud_weights.getFinalTransformation(), explicit_weights.getFinalTransformation());
+  EXPECT_EQ(cloud_weights.getFinalTransformation(),
+            explicit_weights.getFinalTransformation());
 }
 
-TEST (WGICP, RejectionDropsExactlyFloorRN)
+TEST(WGICP, RejectionDropsExactlyFloorRN)
 {
   const PassingCar p = makePassingCar();
   std::mt19937 rng(7);
@@ -135,7 +147,7 @@ TEST (WGICP, RejectionDropsExactlyFloorRN)
     w = u(rng);
   for (auto& w : wt)
     w = u(rng);
-  for (double r : {0.0, 0.25, 0.5, 0.75, 0.333}) {
+  for (double r : { 0.0, 0.25, 0.5, 0.75, 0.333 }) {
     WGICP reg;
     reg.setInputSource(p.source.cloud);
     reg.setInputTarget(p.target.cloud);
@@ -145,8 +157,10 @@ TEST (WGICP, RejectionDropsExactlyFloorRN)
     Cloud out;
     reg.align(out);
     const std::size_t ns = ws.size(), nt = wt.size();
-    ASSERT_EQ(reg.getActiveSourceIndices().size(), ns - static_cast<std::size_t>(std::floor(r * ns)));
-    ASSERT_EQ(reg.getActiveTargetIndices().size(), nt - static_cast<std::size_t>(std::floor(r * nt)));
+    ASSERT_EQ(reg.getActiveSourceIndices().size(),
+              ns - static_cast<std::size_t>(std::floor(r * ns)));
+    ASSERT_EQ(reg.getActiveTargetIndices().size(),
+              nt - static_cast<std::size_t>(std::floor(r * nt)));
     // The kept points are the highest-weighted ones.
     float min_kept = 1.0f;
     for (int i : reg.getActiveSourceIndices())
@@ -169,7 +183,7 @@ TEST (WGICP, RejectionDropsExactlyFloorRN)
   EXPECT_EQ(reg.getActiveSourceIndices().front(), dropped);
 }
 
-TEST (WGICP, IndicesSelectTheSourcePoints)
+TEST(WGICP, IndicesSelectTheSourcePoints)
 {
   const PassingCar p = makePassingCar();
   pcl::IndicesPtr static_indices(new pcl::Indices);
@@ -185,12 +199,13 @@ TEST (WGICP, IndicesSelectTheSourcePoints)
   reg.align(out);
   ASSERT_TRUE(reg.hasConverged());
   EXPECT_EQ(reg.getActiveSourceIndices().size(), static_indices->size());
-  EXPECT_LT(translationError(reg.getFinalTransformation().cast<double>(), T_true), 0.01);
+  EXPECT_LT(translationError(reg.getFinalTransformation().cast<double>(), T_true),
+            0.01);
   // PCL's convention: the output is the whole input cloud, transformed.
   EXPECT_EQ(out.size(), p.source.cloud->size());
 }
 
-TEST (WGICP, GivenCovariancesAreHonoured)
+TEST(WGICP, GivenCovariancesAreHonoured)
 {
   const PassingCar p = makePassingCar();
   WGICP reg;
@@ -215,7 +230,8 @@ TEST (WGICP, GivenCovariancesAreHonoured)
   EXPECT_EQ(reuse.getSourceCovariances(), src_cov); // used, not recomputed
 
   // Isotropic covariances turn GICP into point-to-point ICP: a different answer.
-  WGICP::MatricesVectorPtr iso(new WGICP::MatricesVector(src_cov->size(), Eigen::Matrix3d::Identity()));
+  WGICP::MatricesVectorPtr iso(
+      new WGICP::MatricesVector(src_cov->size(), Eigen::Matrix3d::Identity()));
   WGICP other;
   other.setInputSource(p.source.cloud);
   other.setInputTarget(p.target.cloud);
@@ -224,21 +240,24 @@ TEST (WGICP, GivenCovariancesAreHonoured)
   EXPECT_GT((other.getFinalTransformation() - T_own).cwiseAbs().maxCoeff(), 1e-5);
 }
 
-namespace {
+namespace
+{
 // A user's search method that counts its queries.
 struct CountingKdTree : public pcl::search::KdTree<PointT> {
   using pcl::search::KdTree<PointT>::nearestKSearch;
-  int
-  nearestKSearch(const PointT& p, int k, pcl::Indices& idx, std::vector<float>& sq) const override
+  int nearestKSearch(const PointT& p,
+                     int k,
+                     pcl::Indices& idx,
+                     std::vector<float>& sq) const override
   {
     ++queries;
     return pcl::search::KdTree<PointT>::nearestKSearch(p, k, idx, sq);
   }
-  mutable std::atomic<long> queries{0};
+  mutable std::atomic<long> queries{ 0 };
 };
 } // namespace
 
-TEST (WGICP, UserSearchMethodIsHonoured)
+TEST(WGICP, UserSearchMethodIsHonoured)
 {
   const PassingCar p = makePassingCar();
   Cloud out;
@@ -263,15 +282,19 @@ TEST (WGICP, UserSearchMethodIsHonoured)
   // Covariances (k = 20 per target point) and correspondences went through it.
   EXPECT_GT(tree->queries.load(), static_cast<long>(p.target.cloud->size()));
   // Same neighbours, same answer (up to float round-off in FLANN's distances).
-  EXPECT_LT((user.getFinalTransformation() - fast.getFinalTransformation()).cwiseAbs().maxCoeff(),
+  EXPECT_LT((user.getFinalTransformation() - fast.getFinalTransformation())
+                .cwiseAbs()
+                .maxCoeff(),
             1e-4);
 }
 
-TEST (WGICP, SoftCorrespondencesAgreeWithHardOnTheOutdoorPair)
+TEST(WGICP, SoftCorrespondencesAgreeWithHardOnTheOutdoorPair)
 {
   PCL_WGICP_REQUIRE_DATA("outdoor_pair/251371071.pcd");
-  Cloud::Ptr src = voxelize<PointT>(loadPcd<PointT>(dataPath("outdoor_pair/251371071.pcd")), 0.25f);
-  Cloud::Ptr tgt = voxelize<PointT>(loadPcd<PointT>(dataPath("outdoor_pair/251370668.pcd")), 0.25f);
+  Cloud::Ptr src = voxelize<PointT>(
+      loadPcd<PointT>(dataPath("outdoor_pair/251371071.pcd")), 0.25f);
+  Cloud::Ptr tgt = voxelize<PointT>(
+      loadPcd<PointT>(dataPath("outdoor_pair/251370668.pcd")), 0.25f);
   Cloud out;
   WGICP hard;
   hard.setInputSource(src);
@@ -290,10 +313,12 @@ TEST (WGICP, SoftCorrespondencesAgreeWithHardOnTheOutdoorPair)
   EXPECT_LT(translationError(Ts, Th), 0.02);
   EXPECT_LT(rotationErrorDeg(Ts, Th), 0.3);
 
-  for (const WGICP* reg : {&hard, &soft}) {
+  for (const WGICP* reg : { &hard, &soft }) {
     const Eigen::Matrix<double, 6, 6> H = reg->getFinalHessian();
-    EXPECT_LT((H - H.transpose()).cwiseAbs().maxCoeff(), 1e-9 * H.cwiseAbs().maxCoeff());
+    EXPECT_LT((H - H.transpose()).cwiseAbs().maxCoeff(),
+              1e-9 * H.cwiseAbs().maxCoeff());
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(H);
-    EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0); // well constrained scene: positive definite
+    EXPECT_GT(eig.eigenvalues().minCoeff(),
+              0.0); // well constrained scene: positive definite
   }
 }

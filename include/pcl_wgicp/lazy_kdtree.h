@@ -15,10 +15,11 @@
 
 #include <mutex>
 
-namespace pcl_wgicp {
+namespace pcl_wgicp
+{
 
-template <typename PointT>
-class LazyKdTree : public pcl::search::KdTree<PointT> {
+template <typename PointT> class LazyKdTree : public pcl::search::KdTree<PointT>
+{
 public:
   using Base = pcl::search::KdTree<PointT>;
   using PointCloudConstPtr = typename Base::PointCloudConstPtr;
@@ -30,9 +31,8 @@ public:
   LazyKdTree() : Base(true) {}
 
   /** \brief Remember the cloud; the index is built on the first query. */
-  void
-  setInputCloud(const PointCloudConstPtr& cloud,
-                const IndicesConstPtr& indices = IndicesConstPtr()) override
+  void setInputCloud(const PointCloudConstPtr& cloud,
+                     const IndicesConstPtr& indices = IndicesConstPtr()) override
   {
     std::lock_guard<std::mutex> lock(mutex_);
     this->input_ = cloud;
@@ -40,38 +40,34 @@ public:
     built_ = false;
   }
 
-  int
-  nearestKSearch(const PointT& point,
-                 int k,
-                 pcl::Indices& k_indices,
-                 std::vector<float>& k_sqr_distances) const override
+  int nearestKSearch(const PointT& point,
+                     int k,
+                     pcl::Indices& k_indices,
+                     std::vector<float>& k_sqr_distances) const override
   {
     ensureBuilt();
     return Base::nearestKSearch(point, k, k_indices, k_sqr_distances);
   }
 
-  int
-  radiusSearch(const PointT& point,
-               double radius,
-               pcl::Indices& k_indices,
-               std::vector<float>& k_sqr_distances,
-               unsigned int max_nn = 0) const override
+  int radiusSearch(const PointT& point,
+                   double radius,
+                   pcl::Indices& k_indices,
+                   std::vector<float>& k_sqr_distances,
+                   unsigned int max_nn = 0) const override
   {
     ensureBuilt();
     return Base::radiusSearch(point, radius, k_indices, k_sqr_distances, max_nn);
   }
 
   /** \brief Whether the FLANN index has been built (for tests). */
-  bool
-  isBuilt() const
+  bool isBuilt() const
   {
     std::lock_guard<std::mutex> lock(mutex_);
     return built_;
   }
 
 private:
-  void
-  ensureBuilt() const
+  void ensureBuilt() const
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (built_ || !this->input_)

@@ -18,7 +18,8 @@ namespace pcl_wgicp
 constexpr const char* kDefaultModelFileName = "wgicp_default.wgnn";
 
 /** \brief The folders searched for a model name, in order: $PCL_WGICP_MODEL_DIR
- * (set, not empty), the library's own (if not the install folder), the install folder, models/. */
+ * (set, not empty), the library's own (if not the install folder), the install folder,
+ * models/. */
 std::vector<std::string> modelSearchDirectories();
 
 /** \brief The path of a model file.

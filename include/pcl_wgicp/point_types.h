@@ -13,7 +13,8 @@
 
 #include <ostream>
 
-namespace pcl_wgicp {
+namespace pcl_wgicp
+{
 
 /** \brief A single per-point weight in [0, 1] (NaN for an invalid point). */
 struct EIGEN_ALIGN16 PointWeight {

@@ -35,7 +35,8 @@
 #include <memory>
 #include <vector>
 
-namespace pcl_wgicp {
+namespace pcl_wgicp
+{
 
 /** \brief Weighted, differentiable Generalized-ICP.
  *
@@ -49,27 +50,28 @@ namespace pcl_wgicp {
  */
 template <typename PointSource, typename PointTarget, typename Scalar = float>
 class WeightedGeneralizedIterativeClosestPoint
-: public pcl::IterativeClosestPoint<PointSource, PointTarget, Scalar> {
+    : public pcl::IterativeClosestPoint<PointSource, PointTarget, Scalar>
+{
 public:
   using Base = pcl::IterativeClosestPoint<PointSource, PointTarget, Scalar>;
   using Registration = pcl::Registration<PointSource, PointTarget, Scalar>;
-  using Base::getClassName;
-  using Base::reg_name_;
-  using Base::indices_;
-  using Base::target_;
-  using Base::input_;
-  using Base::tree_;
-  using Base::tree_reciprocal_;
-  using Base::nr_iterations_;
-  using Base::max_iterations_;
-  using Base::previous_transformation_;
-  using Base::final_transformation_;
-  using Base::transformation_;
-  using Base::transformation_epsilon_;
   using Base::converged_;
   using Base::corr_dist_threshold_;
+  using Base::final_transformation_;
+  using Base::getClassName;
+  using Base::indices_;
   using Base::inlier_threshold_;
+  using Base::input_;
+  using Base::max_iterations_;
   using Base::min_number_correspondences_;
+  using Base::nr_iterations_;
+  using Base::previous_transformation_;
+  using Base::reg_name_;
+  using Base::target_;
+  using Base::transformation_;
+  using Base::transformation_epsilon_;
+  using Base::tree_;
+  using Base::tree_reciprocal_;
   using Base::update_visualizer_;
 
   using PointCloudSource = pcl::PointCloud<PointSource>;
@@ -83,16 +85,18 @@ public:
   using PointIndicesPtr = pcl::PointIndices::Ptr;
   using PointIndicesConstPtr = pcl::PointIndices::ConstPtr;
 
-  using MatricesVector = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
+  using MatricesVector
+      = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
   using MatricesVectorPtr = pcl::shared_ptr<MatricesVector>;
   using MatricesVectorConstPtr = pcl::shared_ptr<const MatricesVector>;
 
   using InputKdTree = typename Registration::KdTree;
   using InputKdTreePtr = typename Registration::KdTreePtr;
 
-  using Ptr = pcl::shared_ptr<WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>>;
-  using ConstPtr =
-      pcl::shared_ptr<const WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>>;
+  using Ptr = pcl::shared_ptr<
+      WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>>;
+  using ConstPtr = pcl::shared_ptr<
+      const WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>>;
 
   using Vector3 = typename Eigen::Matrix<Scalar, 3, 1>;
   using Vector4 = typename Eigen::Matrix<Scalar, 4, 1>;
@@ -102,7 +106,8 @@ public:
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
   using AngleAxis = typename Eigen::AngleAxis<Scalar>;
   using WeightCloud = pcl::PointCloud<PointWeight>;
-  /** \brief A kd-tree over one cloud that can be shared (PointWeightEstimation::getSearchTree). */
+  /** \brief A kd-tree over one cloud that can be shared
+   * (PointWeightEstimation::getSearchTree). */
   using SearchTreeConstPtr = std::shared_ptr<const core::KdTree>;
 
   /** \brief Empty constructor, with pcl::GeneralizedIterativeClosestPoint's
@@ -113,63 +118,52 @@ public:
 
   /** \brief Provide the source cloud. Resets the source covariances, weights
    * and search tree (set them after the cloud). */
-  void
-  setInputSource(const PointCloudSourceConstPtr& cloud) override;
+  void setInputSource(const PointCloudSourceConstPtr& cloud) override;
 
   /** \brief Provide the target cloud. Resets the target covariances and weights. */
-  void
-  setInputTarget(const PointCloudTargetConstPtr& target) override;
+  void setInputTarget(const PointCloudTargetConstPtr& target) override;
 
   /** \brief Provide precomputed source covariances, one per source point
    * (indexed like the cloud), e.g. from PointWeightEstimation::getCovariances. */
-  inline void
-  setSourceCovariances(const MatricesVectorPtr& covariances)
+  inline void setSourceCovariances(const MatricesVectorPtr& covariances)
   {
     core_.source().covariances = covariances;
   }
 
   /** \brief Provide precomputed target covariances, one per target point. */
-  inline void
-  setTargetCovariances(const MatricesVectorPtr& covariances)
+  inline void setTargetCovariances(const MatricesVectorPtr& covariances)
   {
     core_.target().covariances = covariances;
   }
 
   /** \brief The source covariances in use (computed by align when not given). */
-  inline MatricesVectorPtr
-  getSourceCovariances() const
+  inline MatricesVectorPtr getSourceCovariances() const
   {
     return core_.source().covariances;
   }
 
   /** \brief The target covariances in use (computed by align when not given). */
-  inline MatricesVectorPtr
-  getTargetCovariances() const
+  inline MatricesVectorPtr getTargetCovariances() const
   {
     return core_.target().covariances;
   }
 
   /** \brief Per-point source weights in [0, 1], one per source point. */
-  void
-  setSourceWeights(const WeightCloud::ConstPtr& weights);
+  void setSourceWeights(const WeightCloud::ConstPtr& weights);
   /** \brief Per-point source weights in [0, 1], one per source point. */
-  void
-  setSourceWeights(std::vector<float> weights);
+  void setSourceWeights(std::vector<float> weights);
   /** \brief Per-point target weights in [0, 1], one per target point. */
-  void
-  setTargetWeights(const WeightCloud::ConstPtr& weights);
+  void setTargetWeights(const WeightCloud::ConstPtr& weights);
   /** \brief Per-point target weights in [0, 1], one per target point. */
-  void
-  setTargetWeights(std::vector<float> weights);
-  /** \brief Forget explicit source weights (the `weight` field, if any, or 1 is used). */
-  inline void
-  clearSourceWeights()
+  void setTargetWeights(std::vector<float> weights);
+  /** \brief Forget explicit source weights (the `weight` field, if any, or 1 is used).
+   */
+  inline void clearSourceWeights()
   {
     core_.source().user_weights.reset();
   }
   /** \brief Forget explicit target weights. */
-  inline void
-  clearTargetWeights()
+  inline void clearTargetWeights()
   {
     core_.target().user_weights.reset();
   }
@@ -177,51 +171,43 @@ public:
   /** \brief Fraction r in [0, 1) of the lowest-weighted points of each cloud
    * dropped before aligning (ties broken by index; covariances still come from
    * the full clouds). Default 0. */
-  inline void
-  setRejectionRatio(double ratio)
+  inline void setRejectionRatio(double ratio)
   {
     core_.settings().rejection_ratio = ratio;
   }
-  inline double
-  getRejectionRatio() const
+  inline double getRejectionRatio() const
   {
     return core_.settings().rejection_ratio;
   }
 
   /** \brief Number k_d of target neighbours per source point: 1 (default) is
    * GICP's hard nearest neighbour, >= 2 the paper's soft correspondences. */
-  inline void
-  setSoftCorrespondences(int k_d)
+  inline void setSoftCorrespondences(int k_d)
   {
     core_.settings().soft_correspondences = k_d;
   }
-  inline int
-  getSoftCorrespondences() const
+  inline int getSoftCorrespondences() const
   {
     return core_.settings().soft_correspondences;
   }
 
   /** \brief Softmax temperature tau in metres for soft correspondences (default 1). */
-  inline void
-  setSoftCorrespondenceScale(double tau)
+  inline void setSoftCorrespondenceScale(double tau)
   {
     core_.settings().tau = tau;
   }
-  inline double
-  getSoftCorrespondenceScale() const
+  inline double getSoftCorrespondenceScale() const
   {
     return core_.settings().tau;
   }
 
   /** \brief OpenMP threads; 0 (default) uses all cores. Results are identical
    * for any thread count. */
-  inline void
-  setNumberOfThreads(unsigned int nr_threads = 0)
+  inline void setNumberOfThreads(unsigned int nr_threads = 0)
   {
     core_.settings().threads = nr_threads;
   }
-  inline unsigned int
-  getNumberOfThreads() const
+  inline unsigned int getNumberOfThreads() const
   {
     return core_.settings().threads;
   }
@@ -231,17 +217,15 @@ public:
    * GICP cost with the current covariances; the pcl::GICP entry point,
    * solved here with Levenberg-Marquardt.
    * \param[in,out] transformation_matrix initial guess in, estimate out */
-  void
-  estimateRigidTransformationBFGS(const PointCloudSource& cloud_src,
-                                  const pcl::Indices& indices_src,
-                                  const PointCloudTarget& cloud_tgt,
-                                  const pcl::Indices& indices_tgt,
-                                  Matrix4& transformation_matrix);
+  void estimateRigidTransformationBFGS(const PointCloudSource& cloud_src,
+                                       const pcl::Indices& indices_src,
+                                       const PointCloudTarget& cloud_tgt,
+                                       const pcl::Indices& indices_tgt,
+                                       Matrix4& transformation_matrix);
 
   /** \brief The Mahalanobis matrix M_i of the i-th source point of the last
    * alignment (identity when it had no correspondence). */
-  inline const Eigen::Matrix3d&
-  mahalanobis(std::size_t index) const
+  inline const Eigen::Matrix3d& mahalanobis(std::size_t index) const
   {
     assert(index < mahalanobis_.size());
     return mahalanobis_[index];
@@ -251,78 +235,68 @@ public:
    * \param[in] x the state (tx, ty, tz, roll, pitch, yaw)
    * \param[in] dCost_dR_T the derivative of the cost with respect to R^T
    * \param[out] g its effect on the rotation part of the gradient */
-  void
-  computeRDerivative(const Vector6d& x, const Eigen::Matrix3d& dCost_dR_T, Vector6d& g) const;
+  void computeRDerivative(const Vector6d& x,
+                          const Eigen::Matrix3d& dCost_dR_T,
+                          Vector6d& g) const;
 
-  /** \brief Rotation epsilon: max change of a rotation-matrix entry at convergence (2e-3). */
-  inline void
-  setRotationEpsilon(double epsilon)
+  /** \brief Rotation epsilon: max change of a rotation-matrix entry at convergence
+   * (2e-3). */
+  inline void setRotationEpsilon(double epsilon)
   {
     core_.settings().rotation_epsilon = epsilon;
   }
-  inline double
-  getRotationEpsilon() const
+  inline double getRotationEpsilon() const
   {
     return core_.settings().rotation_epsilon;
   }
 
   /** \brief Number of neighbours used for the covariances (default 20). */
-  void
-  setCorrespondenceRandomness(int k)
+  void setCorrespondenceRandomness(int k)
   {
     core_.settings().covariance_neighbours = k;
   }
-  int
-  getCorrespondenceRandomness() const
+  int getCorrespondenceRandomness() const
   {
     return core_.settings().covariance_neighbours;
   }
 
   /** \brief Damped trial steps per linearisation (default 20). */
-  void
-  setMaximumOptimizerIterations(int max)
+  void setMaximumOptimizerIterations(int max)
   {
     core_.settings().max_inner_iterations = max;
   }
-  int
-  getMaximumOptimizerIterations() const
+  int getMaximumOptimizerIterations() const
   {
     return core_.settings().max_inner_iterations;
   }
 
   /** \brief Translation gradient tolerance (default 1e-2). Kept for API
    * compatibility; the LM solver stops on the step criteria. */
-  void
-  setTranslationGradientTolerance(double tolerance)
+  void setTranslationGradientTolerance(double tolerance)
   {
     translation_gradient_tolerance_ = tolerance;
   }
-  double
-  getTranslationGradientTolerance() const
+  double getTranslationGradientTolerance() const
   {
     return translation_gradient_tolerance_;
   }
 
   /** \brief Rotation gradient tolerance (default 1e-2). Kept for API compatibility. */
-  void
-  setRotationGradientTolerance(double tolerance)
+  void setRotationGradientTolerance(double tolerance)
   {
     rotation_gradient_tolerance_ = tolerance;
   }
-  double
-  getRotationGradientTolerance() const
+  double getRotationGradientTolerance() const
   {
     return rotation_gradient_tolerance_;
   }
 
   /** \brief The covariance regularisation epsilon (default 1e-3). */
-  inline void
-  setCovarianceEpsilon(double epsilon)
+  inline void setCovarianceEpsilon(double epsilon)
   {
     core_.settings().covariance_epsilon = epsilon;
   }
-  inline double
-  getCovarianceEpsilon() const
+  inline double getCovarianceEpsilon() const
   {
     return core_.settings().covariance_epsilon;
   }
@@ -331,44 +305,38 @@ public:
    * alignment, ordering (rx, ry, rz, tx, ty, tz), left perturbation,
    * evaluated at the last linearisation (within the convergence tolerance of
    * the optimum). */
-  inline const Matrix6d&
-  getFinalHessian() const
+  inline const Matrix6d& getFinalHessian() const
   {
     return final_hessian_;
   }
 
   /** \brief Original source indices that took part in the last alignment
    * (finite, in the indices, not rejected). */
-  inline const std::vector<int>&
-  getActiveSourceIndices() const
+  inline const std::vector<int>& getActiveSourceIndices() const
   {
     return core_.source().active;
   }
 
   /** \brief Target indices that took part in the last alignment. */
-  inline const std::vector<int>&
-  getActiveTargetIndices() const
+  inline const std::vector<int>& getActiveTargetIndices() const
   {
     return core_.target().active;
   }
 
   /** \brief Why the last alignment stopped. */
-  inline core::LmStatus
-  getSolverStatus() const
+  inline core::LmStatus getSolverStatus() const
   {
     return solver_status_;
   }
 
   /** \brief Align, see pcl::Registration::align (resets hasConverged first). */
-  inline void
-  align(PointCloudSource& output)
+  inline void align(PointCloudSource& output)
   {
     align(output, Matrix4::Identity());
   }
 
   /** \brief Align from an initial guess, see pcl::Registration::align. */
-  inline void
-  align(PointCloudSource& output, const Matrix4& guess)
+  inline void align(PointCloudSource& output, const Matrix4& guess)
   {
     converged_ = false;
     solver_status_ = core::LmStatus::numerical_failure;
@@ -382,40 +350,35 @@ public:
    * scan_k the target without rebuilding its tree or covariances; the result
    * equals a fresh registration. Explicit source indices (setIndices) stay as
    * they are. Does nothing (PCL_ERROR) unless both clouds are set. */
-  void
-  swapSourceAndTarget();
+  void swapSourceAndTarget();
 
   /** \brief Use a kd-tree already built over the source cloud (e.g.
    * PointWeightEstimation::getSearchTree, built from the same cloud), so the
    * cloud gets no second tree. Set it after setInputSource; align checks its
    * size against the cloud. */
-  inline void
-  setSourceSearchTree(const SearchTreeConstPtr& tree)
+  inline void setSourceSearchTree(const SearchTreeConstPtr& tree)
   {
     core_.source().tree = tree;
   }
-  /** \brief Use a kd-tree already built over the target cloud (see setSourceSearchTree). */
-  inline void
-  setTargetSearchTree(const SearchTreeConstPtr& tree)
+  /** \brief Use a kd-tree already built over the target cloud (see
+   * setSourceSearchTree). */
+  inline void setTargetSearchTree(const SearchTreeConstPtr& tree)
   {
     core_.target().tree = tree;
   }
   /** \brief The source kd-tree in use (null until align built or was given one). */
-  inline SearchTreeConstPtr
-  getSourceSearchTree() const
+  inline SearchTreeConstPtr getSourceSearchTree() const
   {
     return core_.source().tree;
   }
   /** \brief The target kd-tree in use (null until align built or was given one). */
-  inline SearchTreeConstPtr
-  getTargetSearchTree() const
+  inline SearchTreeConstPtr getTargetSearchTree() const
   {
     return core_.target().tree;
   }
 
   /** \brief The registration core (its cloud states and settings), read-only. */
-  inline const core::WeightedGicp&
-  getCore() const
+  inline const core::WeightedGicp& getCore() const
   {
     return core_;
   }
@@ -423,10 +386,10 @@ public:
   using Registration::getFitnessScore;
   /** \brief Mean squared distance from the aligned source to the target, as
    * pcl::Registration::getFitnessScore, through the fast kd-tree. */
-  double
-  getFitnessScore(double max_range = std::numeric_limits<double>::max());
+  double getFitnessScore(double max_range = std::numeric_limits<double>::max());
 
-  // ---- gradients of the estimated pose (docs/ARCHITECTURE.md §4; impl/wgicp_gradients.hpp)
+  // ---- gradients of the estimated pose (docs/ARCHITECTURE.md §4;
+  // impl/wgicp_gradients.hpp)
 
   /** \brief After align: compute the pose Jacobians by the implicit function
    * theorem (docs/DIFFERENTIABLE_GICP.md). The problem is re-linearised once at
@@ -441,36 +404,32 @@ public:
    * fixed-point Jacobian A is ill-conditioned (reciprocal condition of the
    * Jacobi-scaled A below core::kMinReciprocalCondition = 1e-10). Use
    * Scalar = double for training: a float T* carries ~1e-7 rounding. */
-  bool
-  computeGradients();
+  bool computeGradients();
 
   /** \brief d xi / d w^A (6 x N, N = source cloud size; zero columns for
    * points that did not take part). Valid after computeGradients(). */
-  inline const Eigen::MatrixXd&
-  getPoseJacobianSourceWeights() const
+  inline const Eigen::MatrixXd& getPoseJacobianSourceWeights() const
   {
     return jacobian_source_weights_;
   }
 
   /** \brief d xi / d w^B (6 x M, M = target cloud size). */
-  inline const Eigen::MatrixXd&
-  getPoseJacobianTargetWeights() const
+  inline const Eigen::MatrixXd& getPoseJacobianTargetWeights() const
   {
     return jacobian_target_weights_;
   }
 
   /** \brief d xi / d a (6 x 3N, x, y, z per source point, covariances held fixed). */
-  inline const Eigen::MatrixXd&
-  getPoseJacobianSourcePoints() const
+  inline const Eigen::MatrixXd& getPoseJacobianSourcePoints() const
   {
     return jacobian_source_points_;
   }
 
   /** \brief Gradients of a loss with respect to the weights. */
   struct WeightGradients {
-    Eigen::VectorXd source;  ///< dL/dw^A, indexed like the source cloud
-    Eigen::VectorXd target;  ///< dL/dw^B, indexed like the target cloud
-    bool valid = false;      ///< false when the gradient is not available
+    Eigen::VectorXd source; ///< dL/dw^A, indexed like the source cloud
+    Eigen::VectorXd target; ///< dL/dw^B, indexed like the target cloud
+    bool valid = false;     ///< false when the gradient is not available
   };
 
   /** \brief dL/dw for a loss with gradient dL_dT = dL/dT (4x4, entries of the
@@ -478,49 +437,41 @@ public:
    * at T*, one 6x6 adjoint solve A^T u = dL/dxi and one pass over the pairs.
    * Same validity checks as computeGradients(); when they fail, valid is false
    * and both vectors are zeros of the cloud sizes. */
-  WeightGradients
-  backpropagate(const Eigen::Matrix4d& dL_dT);
+  WeightGradients backpropagate(const Eigen::Matrix4d& dL_dT);
 
   /** \brief Norm of the Gauss-Newton step at T* found by the last
    * computeGradients()/backpropagate() (infinity when not reached). */
-  inline double
-  getGradientStepNorm() const
+  inline double getGradientStepNorm() const
   {
     return core_.gradientStepNorm();
   }
 
   /** \brief Reciprocal condition number of the Jacobi-scaled fixed-point
    * Jacobian A of the last computeGradients()/backpropagate() (0 when not reached). */
-  inline double
-  getGradientReciprocalCondition() const
+  inline double getGradientReciprocalCondition() const
   {
     return core_.gradientReciprocalCondition();
   }
 
 protected:
   /** \brief The registration itself (called by align). */
-  void
-  computeTransformation(PointCloudSource& output, const Matrix4& guess) override;
+  void computeTransformation(PointCloudSource& output, const Matrix4& guess) override;
 
   /** \brief Fail the alignment: PCL_ERROR, not converged, finite final transform. */
-  void
-  fail(PointCloudSource& output, const Matrix4& guess, const char* reason);
+  void fail(PointCloudSource& output, const Matrix4& guess, const char* reason);
 
   /** \brief Read new clouds into the core's states; copy PCL's settings to the core. */
-  void
-  syncCore();
+  void syncCore();
 
   /** \brief The user's pcl::search trees, when they replace the default ones. */
-  core::ExternalSearch
-  externalSearch() const;
+  core::ExternalSearch externalSearch() const;
 
   /** \brief Whether the last align() left results the gradients can use. */
-  bool
-  gradientInputValid(const char* caller);
+  bool gradientInputValid(const char* caller);
 
-  double translation_gradient_tolerance_ = 1e-2;  ///< pcl::GICP API only
-  double rotation_gradient_tolerance_ = 1e-2;     ///< pcl::GICP API only
-  core::WeightedGicp core_;  ///< the registration, its settings and both cloud states
+  double translation_gradient_tolerance_ = 1e-2; ///< pcl::GICP API only
+  double rotation_gradient_tolerance_ = 1e-2;    ///< pcl::GICP API only
+  core::WeightedGicp core_; ///< the registration, its settings and both cloud states
 
   // Results of the last alignment
   std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> mahalanobis_;

@@ -6,8 +6,10 @@
 #include <omp.h>
 #endif
 
-namespace pcl_wgicp {
-namespace common {
+namespace pcl_wgicp
+{
+namespace common
+{
 
 int
 resolveThreadCount(int requested)

@@ -42,8 +42,8 @@ std::string shapeString(const std::vector<std::uint32_t>& dims);
 /** 1-64 characters of [A-Za-z0-9_]. */
 bool validFeatureName(const std::string& name);
 
-/** Finite and within float range: networks also run in float, so every stored value must
- * survive the conversion (1e300 is finite in double but infinite in float). */
+/** Finite and within float range: networks also run in float, so every stored value
+ * must survive the conversion (1e300 is finite in double but infinite in float). */
 bool fitsFloat(double v);
 
 /** A usable standard deviation: fits float and is at least FLT_MIN (not 0 in float). */

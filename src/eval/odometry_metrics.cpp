@@ -10,16 +10,20 @@
 #include <stdexcept>
 #include <string>
 
-namespace pcl_wgicp {
-namespace {
+namespace pcl_wgicp
+{
+namespace
+{
 
 void
-checkSameLength(const PoseVector& reference, const PoseVector& estimate, const char* who)
+checkSameLength(const PoseVector& reference,
+                const PoseVector& estimate,
+                const char* who)
 {
   if (reference.size() != estimate.size())
-    throw std::invalid_argument(std::string("pcl_wgicp::") + who + ": reference has " +
-                                std::to_string(reference.size()) + " poses, estimate " +
-                                std::to_string(estimate.size()));
+    throw std::invalid_argument(std::string("pcl_wgicp::") + who + ": reference has "
+                                + std::to_string(reference.size()) + " poses, estimate "
+                                + std::to_string(estimate.size()));
 }
 
 /** The devkit's rotationError: float arithmetic on the diagonal, clamped acos. */
@@ -64,7 +68,7 @@ rigidInverse(const Eigen::Matrix4d& T)
 std::vector<double>
 kittiSegmentLengths()
 {
-  return {100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0};
+  return { 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0 };
 }
 
 std::vector<double>
@@ -93,7 +97,9 @@ trajectoryDistances(const PoseVector& poses)
 }
 
 long
-lastFrameFromSegmentLength(const std::vector<float>& dist, std::size_t first_frame, float length)
+lastFrameFromSegmentLength(const std::vector<float>& dist,
+                           std::size_t first_frame,
+                           float length)
 {
   for (std::size_t i = first_frame; i < dist.size(); ++i)
     if (dist[i] > dist[first_frame] + length)
@@ -109,7 +115,8 @@ computeSegmentErrors(const PoseVector& reference,
 {
   checkSameLength(reference, estimate, "computeSegmentErrors");
   if (step_size == 0)
-    throw std::invalid_argument("pcl_wgicp::computeSegmentErrors: step_size must be positive");
+    throw std::invalid_argument(
+        "pcl_wgicp::computeSegmentErrors: step_size must be positive");
   std::vector<SegmentError> errors;
   const std::vector<float> dist = trajectoryDistances(reference);
   for (std::size_t first = 0; first < reference.size(); first += step_size) {
@@ -118,8 +125,9 @@ computeSegmentErrors(const PoseVector& reference,
       const long last = lastFrameFromSegmentLength(dist, first, length);
       if (last == -1)
         continue;
-      // The devkit inverts with a general matrix inverse; poses are rigid to the printed
-      // precision, and a general inverse keeps non-rigid input behaving the same way.
+      // The devkit inverts with a general matrix inverse; poses are rigid to the
+      // printed precision, and a general inverse keeps non-rigid input behaving the
+      // same way.
       const Eigen::Matrix4d delta_ref = reference[first].inverse() * reference[last];
       const Eigen::Matrix4d delta_est = estimate[first].inverse() * estimate[last];
       const Eigen::Matrix4d pose_error = delta_est.inverse() * delta_ref;
@@ -156,14 +164,16 @@ averageSegmentErrors(const std::vector<SegmentError>& errors)
   }
   const float num = static_cast<float>(errors.size());
   metrics.translation_percent = 100.0 * static_cast<double>(t_err / num);
-  metrics.rotation_deg_per_100m = 100.0 * core::radToDeg(static_cast<double>(r_err / num));
+  metrics.rotation_deg_per_100m
+      = 100.0 * core::radToDeg(static_cast<double>(r_err / num));
   return metrics;
 }
 
 DriftMetrics
 computeKittiDrift(const PoseVector& reference, const PoseVector& estimate)
 {
-  return averageSegmentErrors(computeSegmentErrors(reference, estimate, kittiSegmentLengths(), 10));
+  return averageSegmentErrors(
+      computeSegmentErrors(reference, estimate, kittiSegmentLengths(), 10));
 }
 
 DriftMetrics
@@ -172,7 +182,8 @@ computeSegmentDrift(const PoseVector& reference,
                     const std::vector<double>& lengths,
                     std::size_t step_size)
 {
-  return averageSegmentErrors(computeSegmentErrors(reference, estimate, lengths, step_size));
+  return averageSegmentErrors(
+      computeSegmentErrors(reference, estimate, lengths, step_size));
 }
 
 PoseError
@@ -216,8 +227,8 @@ computeAbsoluteTrajectoryError(const PoseVector& reference,
   if (alignment == AteAlignment::RIGID && n >= 3) {
     const Eigen::Matrix4d T = Eigen::umeyama(est, ref, false);
     est = (T.topLeftCorner<3, 3>() * est).colwise() + T.topRightCorner<3, 1>();
-  }
-  else if (alignment == AteAlignment::RIGID) // too few points for a rotation: translate only
+  } else if (alignment
+             == AteAlignment::RIGID) // too few points for a rotation: translate only
     est = est.colwise() + (ref.rowwise().mean() - est.rowwise().mean());
   return std::sqrt((ref - est).colwise().squaredNorm().mean());
 }

@@ -1,4 +1,5 @@
-// The PLY header check that runs before PCL's PLY parser sees a file (see ply_header_check.h).
+// The PLY header check that runs before PCL's PLY parser sees a file (see
+// ply_header_check.h).
 #include "ply_header_check.h"
 
 #include "text_file.h"
@@ -32,13 +33,13 @@ parseCount(const std::string& word, std::uint64_t& value)
 std::uint64_t
 plyTypeSize(const std::string& type)
 {
-  for (const char* t : {"char", "int8", "uchar", "uint8"})
+  for (const char* t : { "char", "int8", "uchar", "uint8" })
     if (type == t)
       return 1;
-  for (const char* t : {"short", "int16", "ushort", "uint16"})
+  for (const char* t : { "short", "int16", "ushort", "uint16" })
     if (type == t)
       return 2;
-  for (const char* t : {"int", "int32", "uint", "uint32", "float", "float32"})
+  for (const char* t : { "int", "int32", "uint", "uint32", "float", "float32" })
     if (type == t)
       return 4;
   return type == "double" || type == "float64" ? 8 : 0;
@@ -46,10 +47,10 @@ plyTypeSize(const std::string& type)
 
 } // namespace
 
-/** PCL's PLY parser aborts on an assert for a list property on the vertex element, skips lines
- * it does not know, and allocates whatever vertex count the header claims: accept only the
- * header lines of the PLY format, no vertex list property, and a vertex count the rest of the
- * file can hold, before PCL sees the file. */
+/** PCL's PLY parser aborts on an assert for a list property on the vertex element,
+ * skips lines it does not know, and allocates whatever vertex count the header claims:
+ * accept only the header lines of the PLY format, no vertex list property, and a vertex
+ * count the rest of the file can hold, before PCL sees the file. */
 void
 checkPlyHeader(const std::string& path, const std::string& text)
 {
@@ -86,9 +87,9 @@ checkPlyHeader(const std::string& path, const std::string& text)
     if (key == "end_header")
       break;
     std::uint64_t count = 0;
-    if (key == "format" && format.empty() && words.size() == 3 &&
-        (words[1] == "ascii" || words[1] == "binary_little_endian" ||
-         words[1] == "binary_big_endian"))
+    if (key == "format" && format.empty() && words.size() == 3
+        && (words[1] == "ascii" || words[1] == "binary_little_endian"
+            || words[1] == "binary_big_endian"))
       format = words[1];
     else if (key == "element" && words.size() == 3 && parseCount(words[2], count)) {
       element = words[1];
@@ -98,30 +99,31 @@ checkPlyHeader(const std::string& path, const std::string& text)
         has_vertex = true;
         vertices = count;
       }
-    }
-    else if (key == "property" && !element.empty() && words.size() == 3 &&
-             plyTypeSize(words[1]) > 0) {
+    } else if (key == "property" && !element.empty() && words.size() == 3
+               && plyTypeSize(words[1]) > 0) {
       if (element == "vertex") {
         vertex_bytes += plyTypeSize(words[1]);
         ++vertex_properties;
       }
-    }
-    else if (key == "property" && !element.empty() && words.size() == 5 && words[1] == "list" &&
-             plyTypeSize(words[2]) > 0 && plyTypeSize(words[3]) > 0) {
+    } else if (key == "property" && !element.empty() && words.size() == 5
+               && words[1] == "list" && plyTypeSize(words[2]) > 0
+               && plyTypeSize(words[3]) > 0) {
       if (element == "vertex")
         fail(path, where + "list property '" + words[4] + "' on the vertex element");
-    }
-    else
-      fail(path, where + "malformed or unknown header line '" + line.substr(0, 40) + "'");
+    } else
+      fail(path,
+           where + "malformed or unknown header line '" + line.substr(0, 40) + "'");
   }
   if (format.empty())
     fail(path, "PLY header has no valid format line");
   // Every vertex needs vertex_bytes in binary, two characters a value in ascii.
   const std::uint64_t body = offset < text.size() ? text.size() - offset : 0;
-  const std::uint64_t per_vertex = format == "ascii" ? 2 * vertex_properties : vertex_bytes;
+  const std::uint64_t per_vertex
+      = format == "ascii" ? 2 * vertex_properties : vertex_bytes;
   if (vertices > 0 && (per_vertex == 0 || vertices > body / per_vertex))
-    fail(path, "PLY header claims " + std::to_string(vertices) + " vertices, the " +
-                   std::to_string(body) + " bytes after the header cannot hold them");
+    fail(path,
+         "PLY header claims " + std::to_string(vertices) + " vertices, the "
+             + std::to_string(body) + " bytes after the header cannot hold them");
 }
 
 } // namespace detail

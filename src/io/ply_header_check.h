@@ -10,10 +10,11 @@ namespace io
 namespace detail
 {
 
-/** PCL 1.13's PLY parser asserts (aborting the process) on a list property of the vertex
- * element and on a header line with white space before its keyword, and allocates whatever
- * vertex count the header claims: accept only the PLY header grammar, no vertex list property
- * and a vertex count the file can hold. SequenceError otherwise. */
+/** PCL 1.13's PLY parser asserts (aborting the process) on a list property of the
+ * vertex element and on a header line with white space before its keyword, and
+ * allocates whatever vertex count the header claims: accept only the PLY header
+ * grammar, no vertex list property and a vertex count the file can hold. SequenceError
+ * otherwise. */
 void checkPlyHeader(const std::string& path, const std::string& text);
 
 } // namespace detail

@@ -4,8 +4,8 @@
 #include "text_file.h"
 
 #include <pcl/PCLPointCloud2.h>
-#include <pcl/conversions.h>
 #include <pcl/common/io.h>
+#include <pcl/conversions.h>
 #include <pcl/io/ply_io.h>
 
 #include <cstdint>
@@ -34,15 +34,18 @@ loadPly(const std::string& path)
     has_xyz = has_xyz || f.name == "x";
   if (!has_xyz)
     throw SequenceError(path + ": has no x, y, z vertex properties");
-  // PCL's PLY reader can leave the data shorter than its own width x height x point_step, and
-  // fromPCLPointCloud2 indexes an empty cloud: check both before converting.
+  // PCL's PLY reader can leave the data shorter than its own width x height x
+  // point_step, and fromPCLPointCloud2 indexes an empty cloud: check both before
+  // converting.
   const std::uint64_t n = static_cast<std::uint64_t>(blob.width) * blob.height;
   if (blob.data.size() < n * blob.point_step)
-    throw SequenceError(path + ": vertex data is shorter than the header's vertex count");
+    throw SequenceError(path
+                        + ": vertex data is shorter than the header's vertex count");
   for (const pcl::PCLPointField& f : blob.fields)
-    if (f.offset + static_cast<std::uint64_t>(pcl::getFieldSize(f.datatype)) * f.count >
-        blob.point_step)
-      throw SequenceError(path + ": vertex property '" + f.name + "' lies outside the vertex");
+    if (f.offset + static_cast<std::uint64_t>(pcl::getFieldSize(f.datatype)) * f.count
+        > blob.point_step)
+      throw SequenceError(path + ": vertex property '" + f.name
+                          + "' lies outside the vertex");
   pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZI>);
   if (n == 0)
     return cloud;

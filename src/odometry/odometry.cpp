@@ -229,7 +229,8 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
         reg.setSourceCovariances(frame.covariances);
       if (frame.weights)
         reg.setSourceWeights(*frame.weights);
-      // The target (previous frame, its tree, covariances and weights) is already in place.
+      // The target (previous frame, its tree, covariances and weights) is already in
+      // place.
       reg.align(aligned, guess.template cast<Scalar>());
       record.converged = reg.hasConverged();
       record.iterations = reg.iterations();
@@ -266,8 +267,8 @@ Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
       reg.setTargetWeights(*frame.weights);
     return;
   }
-  // The frame just registered becomes the target with its kd-tree, covariances and weights:
-  // nothing is computed twice.
+  // The frame just registered becomes the target with its kd-tree, covariances and
+  // weights: nothing is computed twice.
   reg.swapSourceAndTarget();
 }
 

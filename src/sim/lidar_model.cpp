@@ -1,5 +1,5 @@
-#include <pcl_wgicp/sim/lidar_model.h>
 #include <pcl_wgicp/core/angles.h>
+#include <pcl_wgicp/sim/lidar_model.h>
 
 #include <algorithm>
 #include <cmath>

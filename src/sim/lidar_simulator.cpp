@@ -1,5 +1,5 @@
-#include <pcl_wgicp/sim/lidar_simulator.h>
 #include <pcl_wgicp/core/angles.h>
+#include <pcl_wgicp/sim/lidar_simulator.h>
 
 #include <Eigen/Geometry>
 

@@ -127,7 +127,8 @@ simulateDrive(const SimulatedDrive& drive,
                                                  : "KITTI " + drive.trajectory)
                            + " [" + std::to_string(drive.start) + ","
                            + std::to_string(drive.start + drive.frames) + ")";
-  return simulateSequence(simulatorPath(trajectory, drive.start, drive.frames), p, voxel, name);
+  return simulateSequence(
+      simulatorPath(trajectory, drive.start, drive.frames), p, voxel, name);
 }
 
 Eigen::Matrix4d
@@ -151,10 +152,15 @@ computeCloudFeatures(const Cloud& cloud,
   core::KdTree tree;
   tree.build(out.points);
   out.covariances = std::make_shared<core::Matrix3dVector>();
-  if (!core::computeCovariances(
-          tree, out.points, k, covariance_epsilon, threads, *out.covariances, &out.eigen)) {
-    error = "the cloud has " + std::to_string(tree.size()) + " finite points, fewer than k = "
-            + std::to_string(k);
+  if (!core::computeCovariances(tree,
+                                out.points,
+                                k,
+                                covariance_epsilon,
+                                threads,
+                                *out.covariances,
+                                &out.eigen)) {
+    error = "the cloud has " + std::to_string(tree.size())
+            + " finite points, fewer than k = " + std::to_string(k);
     return false;
   }
   if (tree.size() != n) {

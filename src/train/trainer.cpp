@@ -2,14 +2,14 @@
 // trainer_validation.cpp.
 #include <pcl_wgicp/train/trainer.h>
 
+#include <pcl_wgicp/common/console_level.h>
+#include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/core/angles.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/se3.h>
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/odometry/odometry.h>
-#include <pcl_wgicp/common/console_level.h>
-#include <pcl_wgicp/common/threads.h>
-#include <pcl_wgicp/core/angles.h>
 #include <pcl_wgicp/wgicp.h>
 
 #include "trainer_impl.h"
@@ -43,7 +43,10 @@ yawMatrix(double angle)
 
 /** The scan rotated about z, with dropout and range noise. */
 Cloud::Ptr
-augmentCloud(const Cloud& cloud, const Eigen::Matrix4d& yaw, double dropout, double noise,
+augmentCloud(const Cloud& cloud,
+             const Eigen::Matrix4d& yaw,
+             double dropout,
+             double noise,
              std::mt19937& rng)
 {
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
@@ -62,7 +65,8 @@ augmentCloud(const Cloud& cloud, const Eigen::Matrix4d& yaw, double dropout, dou
     if (range > 1e-6)
       q *= 1.0 + noise * n / range;
     q = R * q;
-    out->push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
+    out->push_back(pcl::PointXYZ(static_cast<float>(q.x()),
+                                 static_cast<float>(q.y()),
                                  static_cast<float>(q.z())));
   }
   out->width = static_cast<std::uint32_t>(out->size());
@@ -70,7 +74,6 @@ augmentCloud(const Cloud& cloud, const Eigen::Matrix4d& yaw, double dropout, dou
   out->is_dense = true;
   return out;
 }
-
 
 } // namespace
 
@@ -80,7 +83,8 @@ namespace
 /** The network on one cloud, through the rejection transform; also the transform's
  * forward state (for its backward pass). */
 std::vector<float>
-rejectionWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& features,
+rejectionWeights(core::WeightNetwork<float>& network,
+                 const Eigen::MatrixXf& features,
                  core::SigmoidRejection& rejection)
 {
   Eigen::VectorXf w;
@@ -101,20 +105,22 @@ deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& feat
   return rejectionWeights(network, features, rejection);
 }
 
-
 Trainer::Trainer(const TrainerOptions& options) : impl_(new Impl), options_(options)
 {
   if (options_.batch_size < 1 || options_.epochs < 0 || options_.k_neighbours < 3
       || options_.soft_correspondences < 1 || !(options_.learning_rate > 0.0)
-      || !(options_.dropout >= 0.0 && options_.dropout < 1.0) || options_.frame_steps.empty())
-    throw std::invalid_argument("TrainerOptions: batch_size >= 1, epochs >= 0, k_neighbours >= 3, "
-                                "soft_correspondences >= 1, learning_rate > 0, dropout in [0, 1) "
-                                "and at least one frame step are required");
+      || !(options_.dropout >= 0.0 && options_.dropout < 1.0)
+      || options_.frame_steps.empty())
+    throw std::invalid_argument(
+        "TrainerOptions: batch_size >= 1, epochs >= 0, k_neighbours >= 3, "
+        "soft_correspondences >= 1, learning_rate > 0, dropout in [0, 1) "
+        "and at least one frame step are required");
   for (const int s : options_.frame_steps)
     if (s < 1)
       throw std::invalid_argument("TrainerOptions: frame steps must be >= 1");
   if (options_.rejection_ratios.empty())
-    throw std::invalid_argument("TrainerOptions: at least one rejection ratio (0 = soft only)");
+    throw std::invalid_argument(
+        "TrainerOptions: at least one rejection ratio (0 = soft only)");
   for (const double r : options_.rejection_ratios)
     if (!(r >= 0.0 && r < 1.0))
       throw std::invalid_argument("TrainerOptions: rejection ratios must be in [0, 1)");
@@ -137,7 +143,6 @@ Trainer::addValidationSequence(std::shared_ptr<const Sequence> sequence)
 namespace
 {
 
-
 std::vector<PairIndex>
 allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
          const std::vector<int>& steps)
@@ -145,12 +150,12 @@ allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
   std::vector<PairIndex> pairs;
   for (std::size_t s = 0; s < sequences.size(); ++s)
     for (const int step : steps)
-      for (std::size_t t = 0; t + static_cast<std::size_t>(step) < sequences[s]->clouds.size();
+      for (std::size_t t = 0;
+           t + static_cast<std::size_t>(step) < sequences[s]->clouds.size();
            ++t)
         pairs.push_back({ s, t, t + static_cast<std::size_t>(step) });
   return pairs;
 }
-
 
 } // namespace
 
@@ -171,8 +176,12 @@ Trainer::inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const
   std::string error;
   for (const auto& sequence : impl_->training)
     for (const auto& cloud : sequence->clouds) {
-      if (!computeCloudFeatures(*cloud, options_.k_neighbours, 1e-3,
-                                common::resolveThreadCount(options_.threads), features, error))
+      if (!computeCloudFeatures(*cloud,
+                                options_.k_neighbours,
+                                1e-3,
+                                common::resolveThreadCount(options_.threads),
+                                features,
+                                error))
         continue;
       const Eigen::MatrixXd f = features.features.cast<double>();
       sum += f.rowwise().sum();
@@ -180,7 +189,8 @@ Trainer::inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const
       count += static_cast<double>(f.cols());
     }
   if (count < 2.0)
-    throw std::runtime_error("Trainer::inputStatistics: no training cloud with enough points");
+    throw std::runtime_error(
+        "Trainer::inputStatistics: no training cloud with enough points");
   const Eigen::VectorXd m = sum / count;
   const Eigen::VectorXd var = (sum_sq / count - m.cwiseProduct(m)).cwiseMax(0.0);
   mean = m.cast<float>();
@@ -200,19 +210,22 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   Impl& m = *impl_;
   const int threads = common::resolveThreadCount(options_.threads);
   std::string error;
-  if (!computeCloudFeatures(target, options_.k_neighbours, 1e-3, threads, m.target_features,
-                            error)
-      || !computeCloudFeatures(source, options_.k_neighbours, 1e-3, threads, m.source_features,
-                               error))
+  if (!computeCloudFeatures(
+          target, options_.k_neighbours, 1e-3, threads, m.target_features, error)
+      || !computeCloudFeatures(
+          source, options_.k_neighbours, 1e-3, threads, m.source_features, error))
     return result;
 
   core::SigmoidRejection target_rejection, source_rejection;
-  std::vector<float> target_weights(target.size(), 1.0f), source_weights(source.size(), 1.0f);
+  std::vector<float> target_weights(target.size(), 1.0f),
+      source_weights(source.size(), 1.0f);
   if (network) {
     for (core::WeightNetwork<float>* net : { &m.source_net, &m.target_net })
       detail::copyNetwork(*network, threads, *net);
-    target_weights = rejectionWeights(m.target_net, m.target_features.features, target_rejection);
-    source_weights = rejectionWeights(m.source_net, m.source_features.features, source_rejection);
+    target_weights
+        = rejectionWeights(m.target_net, m.target_features.features, target_rejection);
+    source_weights
+        = rejectionWeights(m.source_net, m.source_features.features, source_rejection);
   }
 
   detail::Registration& reg = m.registration;
@@ -277,18 +290,21 @@ Trainer::train(core::WeightNetwork<float>& network,
   const auto elapsed = [&start] {
     return std::chrono::duration<double>(Clock::now() - start).count();
   };
-  // Registration refusals are counted instead of printed, until train() returns or throws.
+  // Registration refusals are counted instead of printed, until train() returns or
+  // throws.
   const common::ScopedConsoleLevel quiet(pcl::console::L_ALWAYS);
 
   if (network.getArchitecture().input_dim != core::kNumGeometricFeatures) {
-    throw std::invalid_argument("Trainer::train: the network must take the "
-                                + std::to_string(core::kNumGeometricFeatures)
-                                + " geometric features (core/point_features.h) as input");
+    throw std::invalid_argument(
+        "Trainer::train: the network must take the "
+        + std::to_string(core::kNumGeometricFeatures)
+        + " geometric features (core/point_features.h) as input");
   }
   std::mt19937 rng(options_.seed);
   std::vector<PairIndex> pairs = allPairs(impl_->training, options_.frame_steps);
   if (pairs.empty()) {
-    throw std::runtime_error("Trainer::train: no training pairs (sequences too short?)");
+    throw std::runtime_error(
+        "Trainer::train: no training pairs (sequences too short?)");
   }
   core::AdamOptions adam_options;
   adam_options.learning_rate = options_.learning_rate;
@@ -343,17 +359,20 @@ Trainer::train(core::WeightNetwork<float>& network,
       Cloud::ConstPtr target = sequence.clouds[pair.target];
       Cloud::ConstPtr source = sequence.clouds[pair.source];
       if (options_.augment) {
-        const double yaw = (2.0 * uniform(rng) - 1.0) * core::degToRad(options_.yaw_range_deg);
+        const double yaw
+            = (2.0 * uniform(rng) - 1.0) * core::degToRad(options_.yaw_range_deg);
         const Eigen::Matrix4d R = yawMatrix(yaw);
         target = augmentCloud(*target, R, options_.dropout, options_.range_noise, rng);
         source = augmentCloud(*source, R, options_.dropout, options_.range_noise, rng);
         T_gt = R * T_gt * R.transpose();
         guess = R * guess * R.transpose();
       }
-      const double ratio = options_.rejection_ratios[std::uniform_int_distribution<std::size_t>(
-          0, options_.rejection_ratios.size() - 1)(rng)];
+      const double ratio
+          = options_.rejection_ratios[std::uniform_int_distribution<std::size_t>(
+              0, options_.rejection_ratios.size() - 1)(rng)];
       Eigen::VectorXf gradient = Eigen::VectorXf::Zero(batch.size());
-      const PairResult r = runPair(&network, *target, *source, T_gt, guess, &gradient, ratio);
+      const PairResult r
+          = runPair(&network, *target, *source, T_gt, guess, &gradient, ratio);
       if (!r.converged)
         ++record.skipped_not_converged;
       else if (r.loss > options_.max_loss)
@@ -369,7 +388,8 @@ Trainer::train(core::WeightNetwork<float>& network,
           step();
       }
       if (on_pair)
-        on_pair(k + 1, per_epoch, record.train_pairs ? loss_sum / record.train_pairs : 0.0);
+        on_pair(
+            k + 1, per_epoch, record.train_pairs ? loss_sum / record.train_pairs : 0.0);
       if (options_.max_minutes > 0.0 && elapsed() > 60.0 * options_.max_minutes)
         break;
     }

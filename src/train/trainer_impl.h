@@ -14,7 +14,8 @@ namespace train
 namespace detail
 {
 
-using Registration = WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
+using Registration
+    = WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
 
 /** dst = src (parameters, standardisation), running on the given threads. */
 inline void

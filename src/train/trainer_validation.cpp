@@ -1,5 +1,6 @@
-// Validation of the weight network (train/trainer.h): held-out sequences run through the
-// odometry pipeline with the deployed settings; each frame's features are computed once.
+// Validation of the weight network (train/trainer.h): held-out sequences run through
+// the odometry pipeline with the deployed settings; each frame's features are computed
+// once.
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
@@ -121,7 +122,8 @@ Trainer::validate(const core::WeightNetwork<float>* network)
         sequence_error += r.translation_error;
         ++sequence_ok;
       }
-    out.sequence_translation_error.push_back(sequence_ok ? sequence_error / sequence_ok : 0.0);
+    out.sequence_translation_error.push_back(sequence_ok ? sequence_error / sequence_ok
+                                                         : 0.0);
   }
   if (out.pairs > 0)
     out.loss = loss / out.pairs;

@@ -7,24 +7,30 @@
 
 #include <pcl/console/print.h>
 
-namespace pcl_wgicp {
-namespace common {
+namespace pcl_wgicp
+{
+namespace common
+{
 
 /** \brief Sets PCL's console verbosity for the lifetime of the object. */
-class ScopedConsoleLevel {
+class ScopedConsoleLevel
+{
 public:
-  /** \param[in] level the verbosity while the guard lives, e.g. pcl::console::L_ALWAYS */
+  /** \param[in] level the verbosity while the guard lives, e.g. pcl::console::L_ALWAYS
+   */
   explicit ScopedConsoleLevel(pcl::console::VERBOSITY_LEVEL level)
-  : previous_(pcl::console::getVerbosityLevel())
+      : previous_(pcl::console::getVerbosityLevel())
   {
     pcl::console::setVerbosityLevel(level);
   }
 
-  ~ScopedConsoleLevel() { pcl::console::setVerbosityLevel(previous_); }
+  ~ScopedConsoleLevel()
+  {
+    pcl::console::setVerbosityLevel(previous_);
+  }
 
   ScopedConsoleLevel(const ScopedConsoleLevel&) = delete;
-  ScopedConsoleLevel&
-  operator=(const ScopedConsoleLevel&) = delete;
+  ScopedConsoleLevel& operator=(const ScopedConsoleLevel&) = delete;
 
 private:
   pcl::console::VERBOSITY_LEVEL previous_;

@@ -1,14 +1,17 @@
 /**
- * Voxel-grid downsampling, the way every program and the training data do it: one centroid
- * per occupied cube of side `leaf` metres (pcl::VoxelGrid), non-finite points dropped.
+ * Voxel-grid downsampling, the way every program and the training data do it: one
+ * centroid per occupied cube of side `leaf` metres (pcl::VoxelGrid), non-finite points
+ * dropped.
  */
 #pragma once
 
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 
-namespace pcl_wgicp {
-namespace common {
+namespace pcl_wgicp
+{
+namespace common
+{
 
 /** \brief Voxel-grid centroids of a cloud.
  * \param[in] cloud input cloud

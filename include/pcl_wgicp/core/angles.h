@@ -3,8 +3,10 @@
  */
 #pragma once
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
 /** \brief pi, to double precision. */
 constexpr double kPi = 3.14159265358979323846;

@@ -19,15 +19,18 @@
 #include <algorithm>
 #include <vector>
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
-using Matrix3dVector = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
+using Matrix3dVector
+    = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
 
 /** \brief Eigen-decomposition of a neighbourhood's sample covariance. */
 struct NeighbourhoodEigen {
   Eigen::Vector3d eigenvalues = Eigen::Vector3d::Zero(); ///< ascending, in m^2
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();     ///< eigenvector of the smallest
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); ///< eigenvector of the smallest
 };
 
 /** \brief Closed-form eigen-decomposition of a symmetric 3x3 covariance. */
@@ -40,7 +43,8 @@ decomposeCovariance(const Eigen::Matrix3d& covariance)
   out.eigenvalues = solver.eigenvalues().cwiseMax(0.0);
   out.normal = solver.eigenvectors().col(0);
   if (!out.normal.allFinite() || out.normal.squaredNorm() < 0.5)
-    out.normal = Eigen::Vector3d::UnitZ(); // degenerate neighbourhood (coincident points)
+    out.normal
+        = Eigen::Vector3d::UnitZ(); // degenerate neighbourhood (coincident points)
   return out;
 }
 
@@ -104,8 +108,8 @@ computeCovariances(const KdTree& tree,
       if (!points[i].allFinite())
         continue;
       const int found = tree.knn(points[i], k, idx.data(), d2.data());
-      const NeighbourhoodEigen e =
-          decomposeCovariance(sampleCovariance(points, idx.data(), found));
+      const NeighbourhoodEigen e
+          = decomposeCovariance(sampleCovariance(points, idx.data(), found));
       covariances[i] = regularizedCovariance(e.normal, epsilon);
       if (eigen)
         (*eigen)[i] = e;

@@ -20,25 +20,27 @@
 #include <memory>
 #include <vector>
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
-class KdTree {
+class KdTree
+{
 public:
-  using Points = std::vector<Eigen::Vector3f, Eigen::aligned_allocator<Eigen::Vector3f>>;
+  using Points
+      = std::vector<Eigen::Vector3f, Eigen::aligned_allocator<Eigen::Vector3f>>;
 
   KdTree() = default;
   KdTree(const KdTree&) = delete;
-  KdTree&
-  operator=(const KdTree&) = delete;
+  KdTree& operator=(const KdTree&) = delete;
 
   /** \brief Build over points; non-finite points are skipped (never returned).
    * \param[in] points the points, indexed 0..n-1
    * \param[in] leaf_size maximum points per leaf (default 16, the fastest for both
    *            query kinds in bench/bench_nearest_neighbour.cpp)
    */
-  void
-  build(const Points& points, int leaf_size = 16)
+  void build(const Points& points, int leaf_size = 16)
   {
     points_.clear();
     original_.clear();
@@ -59,8 +61,7 @@ public:
   }
 
   /** \brief Number of (finite) points in the tree. */
-  std::size_t
-  size() const
+  std::size_t size() const
   {
     return points_.size();
   }
@@ -70,8 +71,7 @@ public:
    * \param[out] sq_dists squared distances in m^2 (at least k entries)
    * \return the number found, min(k, size())
    */
-  int
-  knn(const Eigen::Vector3f& q, int k, int* indices, float* sq_dists) const
+  int knn(const Eigen::Vector3f& q, int k, int* indices, float* sq_dists) const
   {
     if (!index_ || k <= 0)
       return 0;
@@ -116,18 +116,15 @@ private:
    * the radius, so far-away queries terminate early. */
   struct NearestWithin {
     explicit NearestWithin(float max_sq) : dist(max_sq) {}
-    std::size_t
-    size() const
+    std::size_t size() const
     {
       return index == kNone ? 0 : 1;
     }
-    bool
-    full() const
+    bool full() const
     {
       return true;
     }
-    bool
-    addPoint(float d, std::size_t i)
+    bool addPoint(float d, std::size_t i)
     {
       if (d < dist) {
         dist = d;
@@ -135,8 +132,7 @@ private:
       }
       return true;
     }
-    float
-    worstDist() const
+    float worstDist() const
     {
       return dist;
     }
@@ -146,19 +142,15 @@ private:
 
   struct Adaptor {
     const Points* points;
-    std::size_t
-    kdtree_get_point_count() const
+    std::size_t kdtree_get_point_count() const
     {
       return points->size();
     }
-    float
-    kdtree_get_pt(std::size_t i, std::size_t dim) const
+    float kdtree_get_pt(std::size_t i, std::size_t dim) const
     {
       return (*points)[i][static_cast<int>(dim)];
     }
-    template <class BBox>
-    bool
-    kdtree_get_bbox(BBox&) const
+    template <class BBox> bool kdtree_get_bbox(BBox&) const
     {
       return false;
     }
@@ -172,7 +164,7 @@ private:
 
   Points points_;
   std::vector<int> original_;
-  Adaptor adaptor_{&points_};
+  Adaptor adaptor_{ &points_ };
   std::unique_ptr<Index> index_;
 };
 

@@ -21,8 +21,10 @@
 #include <algorithm>
 #include <cmath>
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
 /** \brief Solver parameters, with pcl::GICP's defaults. */
 struct LmSettings {
@@ -35,10 +37,10 @@ struct LmSettings {
 };
 
 enum class LmStatus {
-  converged,                ///< the last step met both epsilons
-  max_iterations,           ///< iteration limit hit without meeting them
-  too_few_correspondences,  ///< fewer than min_pairs correspondences at some pose
-  numerical_failure         ///< a non-finite cost or system
+  converged,               ///< the last step met both epsilons
+  max_iterations,          ///< iteration limit hit without meeting them
+  too_few_correspondences, ///< fewer than min_pairs correspondences at some pose
+  numerical_failure        ///< a non-finite cost or system
 };
 
 /** \brief Human-readable status. */
@@ -62,8 +64,8 @@ struct LmResult {
   Eigen::Matrix4d transformation = Eigen::Matrix4d::Identity();
   LmStatus status = LmStatus::max_iterations;
   int iterations = 0;
-  LinearSystem last_system;      ///< Gauss-Newton system of the last linearisation
-  Vector6d last_step = Vector6d::Zero();  ///< the last accepted step (xi)
+  LinearSystem last_system; ///< Gauss-Newton system of the last linearisation
+  Vector6d last_step = Vector6d::Zero(); ///< the last accepted step (xi)
   double final_cost = 0.0;
 };
 
@@ -75,18 +77,20 @@ stepWithinEpsilon(const Eigen::Matrix4d& T_old,
                   double translation_epsilon)
 {
   const Eigen::Matrix4d diff = (T_new - T_old).cwiseAbs();
-  return diff.topLeftCorner<3, 3>().maxCoeff() < rotation_epsilon &&
-         diff.topRightCorner<3, 1>().maxCoeff() < translation_epsilon;
+  return diff.topLeftCorner<3, 3>().maxCoeff() < rotation_epsilon
+         && diff.topRightCorner<3, 1>().maxCoeff() < translation_epsilon;
 }
 
 /** \brief Minimise a factor's cost from an initial pose.
- * \param[in] factor anything with linearize(T) -> LinearSystem and evaluate(T) -> double
- * \param[in] guess initial pose (target <- source)
- * \param[in] settings iteration limits and tolerances
+ * \param[in] factor anything with linearize(T) -> LinearSystem and evaluate(T) ->
+ * double \param[in] guess initial pose (target <- source) \param[in] settings iteration
+ * limits and tolerances
  */
 template <typename Factor>
 LmResult
-solveLevenbergMarquardt(Factor& factor, const Eigen::Matrix4d& guess, const LmSettings& settings)
+solveLevenbergMarquardt(Factor& factor,
+                        const Eigen::Matrix4d& guess,
+                        const LmSettings& settings)
 {
   LmResult result;
   Eigen::Matrix4d T = guess;
@@ -111,7 +115,8 @@ solveLevenbergMarquardt(Factor& factor, const Eigen::Matrix4d& guess, const LmSe
     Vector6d step = Vector6d::Zero();
     // Floor for the damping diagonal so that directions H does not see (a
     // degenerate scene) still get damped.
-    const Vector6d diag = sys.H.diagonal().cwiseMax(1e-9 * std::max(1.0, sys.H.diagonal().maxCoeff()));
+    const Vector6d diag
+        = sys.H.diagonal().cwiseMax(1e-9 * std::max(1.0, sys.H.diagonal().maxCoeff()));
     for (int inner = 0; inner < settings.max_inner_iterations; ++inner) {
       Matrix6d A = sys.H;
       A.diagonal() += lambda * diag;

@@ -9,8 +9,10 @@
 #include <algorithm>
 #include <vector>
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
 /** \brief Sum over [0, n) of per-block partial results.
  * \param[in] n range size
@@ -21,7 +23,8 @@ namespace core {
  */
 template <typename Acc, typename Accumulate>
 Acc
-deterministicReduce(int n, int threads, const Acc& zero, Accumulate&& accumulate, int block = 256)
+deterministicReduce(
+    int n, int threads, const Acc& zero, Accumulate&& accumulate, int block = 256)
 {
   const int num_blocks = (n + block - 1) / block;
   std::vector<Acc> partial(static_cast<std::size_t>(num_blocks), zero);

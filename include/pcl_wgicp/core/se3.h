@@ -10,8 +10,10 @@
 
 #include <cmath>
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -38,8 +40,8 @@ expSO3(const Eigen::Vector3d& omega)
   if (theta2 < 1e-12) // second-order Taylor expansion near identity
     return Eigen::Matrix3d::Identity() + W + 0.5 * W * W;
   const double theta = std::sqrt(theta2);
-  return Eigen::Matrix3d::Identity() + (std::sin(theta) / theta) * W +
-         ((1.0 - std::cos(theta)) / theta2) * W * W;
+  return Eigen::Matrix3d::Identity() + (std::sin(theta) / theta) * W
+         + ((1.0 - std::cos(theta)) / theta2) * W * W;
 }
 
 /** \brief The rotation vector (radians) of a rotation matrix, inverse of expSO3. */

@@ -29,36 +29,44 @@
 #include <limits>
 #include <vector>
 
-namespace pcl_wgicp {
-namespace core {
+namespace pcl_wgicp
+{
+namespace core
+{
 
 /** \brief Up to k targets strictly closer than sqrt(max_sq_dist) to q (the
  * transformed source point `source`), nearest first. Writes target indices and
  * squared distances, returns how many were found. */
-using NeighbourSearch = std::function<int(
-    int source, const Eigen::Vector3f& q, int k, float max_sq_dist, int* indices, float* sq_dists)>;
+using NeighbourSearch = std::function<int(int source,
+                                          const Eigen::Vector3f& q,
+                                          int k,
+                                          float max_sq_dist,
+                                          int* indices,
+                                          float* sq_dists)>;
 
 /** \brief Neighbour search through one of our kd-trees. */
 inline NeighbourSearch
 kdTreeSearch(const KdTree& tree)
 {
-  return [&tree](int, const Eigen::Vector3f& q, int k, float max_sq, int* idx, float* sq) -> int {
-    if (k == 1)
-      return tree.nearest(q, max_sq, idx[0], sq[0]) ? 1 : 0;
-    int found = tree.knn(q, k, idx, sq);
-    while (found > 0 && !(sq[found - 1] < max_sq))
-      --found;
-    return found;
-  };
+  return
+      [&tree](int, const Eigen::Vector3f& q, int k, float max_sq, int* idx, float* sq)
+          -> int {
+        if (k == 1)
+          return tree.nearest(q, max_sq, idx[0], sq[0]) ? 1 : 0;
+        int found = tree.knn(q, k, idx, sq);
+        while (found > 0 && !(sq[found - 1] < max_sq))
+          --found;
+        return found;
+      };
 }
 
 /** \brief Parameters of the objective. */
 struct FactorSettings {
-  int num_neighbours = 1;         ///< k_d: 1 = hard GICP correspondences, >= 2 soft
-  double tau = 1.0;               ///< softmax temperature in metres
-  double delta = 1e-3;            ///< smoothing of rho in metres
-  double max_sq_distance = 25.0;  ///< squared maximum correspondence distance, m^2
-  int threads = 1;                ///< OpenMP threads (results do not depend on it)
+  int num_neighbours = 1;        ///< k_d: 1 = hard GICP correspondences, >= 2 soft
+  double tau = 1.0;              ///< softmax temperature in metres
+  double delta = 1e-3;           ///< smoothing of rho in metres
+  double max_sq_distance = 25.0; ///< squared maximum correspondence distance, m^2
+  int threads = 1;               ///< OpenMP threads (results do not depend on it)
 };
 
 /** \brief Gauss-Newton system: H = sum w J^T M J, g = sum w J^T M d, cost E. */
@@ -68,8 +76,7 @@ struct LinearSystem {
   double cost = 0.0;
   int num_pairs = 0;
 
-  LinearSystem&
-  operator+=(const LinearSystem& o)
+  LinearSystem& operator+=(const LinearSystem& o)
   {
     H += o.H;
     g += o.g;
@@ -81,9 +88,9 @@ struct LinearSystem {
 
 /** \brief One (source, target) term of the objective, cached at linearisation. */
 struct FactorPair {
-  int target = -1;     ///< target index, -1 for an empty slot
-  double omega = 0.0;  ///< softmax weight (k_d >= 2) or w^B_j (k_d = 1)
-  Eigen::Matrix3d mahalanobis = Eigen::Matrix3d::Zero();  ///< M_ij
+  int target = -1;    ///< target index, -1 for an empty slot
+  double omega = 0.0; ///< softmax weight (k_d >= 2) or w^B_j (k_d = 1)
+  Eigen::Matrix3d mahalanobis = Eigen::Matrix3d::Zero(); ///< M_ij
 };
 
 /** \brief Read-only view of the two clouds the objective is built from. All
@@ -99,19 +106,22 @@ struct FactorInput {
   const std::vector<double>* target_weights = nullptr;
 };
 
-class WgicpFactor {
+class WgicpFactor
+{
 public:
-  WgicpFactor(const FactorInput& input, NeighbourSearch search, const FactorSettings& settings)
-  : in_(input), search_(std::move(search)), settings_(settings)
+  WgicpFactor(const FactorInput& input,
+              NeighbourSearch search,
+              const FactorSettings& settings)
+      : in_(input), search_(std::move(search)), settings_(settings)
   {
     kd_ = std::max(1, settings_.num_neighbours);
-    pairs_.assign(in_.active_source->size() * static_cast<std::size_t>(kd_), FactorPair());
+    pairs_.assign(in_.active_source->size() * static_cast<std::size_t>(kd_),
+                  FactorPair());
   }
 
   /** \brief Search neighbours at T, evaluate omega and M there, cache them and
    * return the Gauss-Newton system at T. */
-  LinearSystem
-  linearize(const Eigen::Matrix4d& T)
+  LinearSystem linearize(const Eigen::Matrix4d& T)
   {
     const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = T.topRightCorner<3, 1>();
@@ -127,8 +137,7 @@ public:
   }
 
   /** \brief E(T) with the neighbours, omega and M cached by the last linearize(). */
-  double
-  evaluate(const Eigen::Matrix4d& T) const
+  double evaluate(const Eigen::Matrix4d& T) const
   {
     const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = T.topRightCorner<3, 1>();
@@ -151,33 +160,29 @@ public:
   }
 
   /** \brief Cached pairs: slots [s * k_d, (s + 1) * k_d) belong to active source s. */
-  const std::vector<FactorPair>&
-  pairs() const
+  const std::vector<FactorPair>& pairs() const
   {
     return pairs_;
   }
 
-  int
-  neighboursPerSource() const
+  int neighboursPerSource() const
   {
     return kd_;
   }
 
-  const FactorSettings&
-  settings() const
+  const FactorSettings& settings() const
   {
     return settings_;
   }
 
 private:
-  void
-  linearizeSource(int s,
-                  const Eigen::Matrix3d& R,
-                  const Eigen::Vector3d& t,
-                  int* idx,
-                  float* sq,
-                  double* logits,
-                  LinearSystem& acc)
+  void linearizeSource(int s,
+                       const Eigen::Matrix3d& R,
+                       const Eigen::Vector3d& t,
+                       int* idx,
+                       float* sq,
+                       double* logits,
+                       LinearSystem& acc)
   {
     const int i = (*in_.active_source)[s];
     FactorPair* slots = &pairs_[static_cast<std::size_t>(s) * kd_];
@@ -197,12 +202,12 @@ private:
     // omega: w^B for hard correspondences, the softmax over the neighbours for soft.
     if (kd_ == 1) {
       logits[0] = (*in_.target_weights)[idx[0]];
-    }
-    else {
+    } else {
       double max_logit = -std::numeric_limits<double>::infinity();
       for (int m = 0; m < found; ++m) {
         const Eigen::Vector3d d = (*in_.target_points)[idx[m]].cast<double>() - p;
-        const double rho = std::sqrt(d.squaredNorm() + settings_.delta * settings_.delta);
+        const double rho
+            = std::sqrt(d.squaredNorm() + settings_.delta * settings_.delta);
         const double wb = std::max((*in_.target_weights)[idx[m]], kMinTargetWeight);
         logits[m] = -rho / (settings_.tau * wb);
         max_logit = std::max(max_logit, logits[m]);

@@ -4,9 +4,9 @@
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/model_cache.h>
 #include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
-#include <pcl_wgicp/core/training_losses.h>
 
 #include <pcl/common/copy_point.h>
 #include <pcl/console/print.h>
@@ -161,8 +161,7 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
 {
   const std::size_t n = input_->size();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const int threads
-      = common::resolveThreadCount(static_cast<int>(threads_));
+  const int threads = common::resolveThreadCount(static_cast<int>(threads_));
 
   // The registration's neighbourhoods: float points (NaN when invalid), the same
   // kd-tree and the same covariance routine, so the covariances are identical.

@@ -47,19 +47,16 @@ struct Sequence {
 
 /** \brief The data folder to use when none is given: $PCL_WGICP_DATA_DIR when set and
  * not empty, else "../shared/data" (next to a checkout run from its root). */
-std::string
-defaultDataDirectory();
+std::string defaultDataDirectory();
 
 /** \brief Whether path is the project's data folder (it holds the data's README.md). */
-bool
-isDataDirectory(const std::string& path);
+bool isDataDirectory(const std::string& path);
 
 /** \brief Voxel-grid downsampling (centroid per voxel) that drops non-finite points.
  * \param[in] cloud the scan
  * \param[in] voxel leaf size in metres; 0 keeps every finite point
  */
-Cloud::Ptr
-downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel);
+Cloud::Ptr downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel);
 
 /** \brief Frames [first, last) of a real sequence folder with its KITTI pose file.
  * \param[in] folder a folder LidarSequence opens (PCDs or KITTI .bin)
@@ -70,30 +67,29 @@ downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel);
  * \throws SequenceError when the folder or pose file is unreadable, the pose file
  *         has a different number of frames, or the range is empty
  * The returned poses are re-expressed relative to frame `first`. */
-Sequence
-loadRealSequence(const std::string& folder,
-                 const std::string& poses_path,
-                 std::size_t first,
-                 std::size_t last,
-                 double voxel);
+Sequence loadRealSequence(const std::string& folder,
+                          const std::string& poses_path,
+                          std::size_t first,
+                          std::size_t last,
+                          double voxel);
 
 /** \brief An ego path for the simulator: frames [start, start + frames) of a KITTI
  * camera-frame trajectory converted to lidar poses with KITTI 00's calibration, or,
  * when trajectory_path is empty, the simulator's built-in drive.
  * \throws SequenceError when the file is unreadable or too short */
-PoseVector
-simulatorPath(const std::string& trajectory_path, std::size_t start, std::size_t frames);
+PoseVector simulatorPath(const std::string& trajectory_path,
+                         std::size_t start,
+                         std::size_t frames);
 
 /** \brief Simulate a drive and downsample it.
  * \param[in] path ego path (simulatorPath)
  * \param[in] parameters lidar, scene and seed
  * \param[in] voxel downsampling leaf size in metres
  * \param[in] name the sequence's name */
-Sequence
-simulateSequence(const PoseVector& path,
-                 const LidarSimulatorParameters& parameters,
-                 double voxel,
-                 const std::string& name);
+Sequence simulateSequence(const PoseVector& path,
+                          const LidarSimulatorParameters& parameters,
+                          double voxel,
+                          const std::string& name);
 
 /** \brief T_target_source = T_target^-1 T_source for frames of one sequence. */
 Eigen::Matrix4d
@@ -114,18 +110,18 @@ struct CloudFeatures {
 /** \brief Neighbourhoods, covariances and geometric network inputs of a finite cloud,
  * exactly as PointWeightEstimation<pcl::PointXYZ> computes them.
  * \return false (and a reason in error) when the cloud has fewer than k points */
-bool
-computeCloudFeatures(const Cloud& cloud,
-                     int k,
-                     double covariance_epsilon,
-                     int threads,
-                     CloudFeatures& out,
-                     std::string& error);
+bool computeCloudFeatures(const Cloud& cloud,
+                          int k,
+                          double covariance_epsilon,
+                          int threads,
+                          CloudFeatures& out,
+                          std::string& error);
 
 /** \brief A simulated drive: scene seed and ego path. */
 struct SimulatedDrive {
   std::uint64_t seed = 1;
-  /** \brief KITTI trajectory file name under <data>/kitti_odometry_poses/ ("" = built-in path). */
+  /** \brief KITTI trajectory file name under <data>/kitti_odometry_poses/ ("" =
+   * built-in path). */
   std::string trajectory;
   std::size_t start = 0;
   std::size_t frames = 40;
@@ -152,11 +148,10 @@ struct DataSplits {
 /** \brief Simulate a drive (downsampled): its trajectory is looked up under
  * data_dir/kitti_odometry_poses/, or the built-in path is used when data_dir is
  * empty or the file is absent (then the name says so). */
-Sequence
-simulateDrive(const SimulatedDrive& drive,
-              const std::string& data_dir,
-              const LidarSimulatorParameters& parameters,
-              double voxel);
+Sequence simulateDrive(const SimulatedDrive& drive,
+                       const std::string& data_dir,
+                       const LidarSimulatorParameters& parameters,
+                       double voxel);
 
 } // namespace train
 } // namespace pcl_wgicp

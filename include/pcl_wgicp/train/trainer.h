@@ -8,13 +8,13 @@
  *                point dropout, range noise; identity or constant-velocity guess
  *   features     neighbourhoods, covariances and network inputs (computeCloudFeatures)
  *   network      w = net(features) for both scans
- *   rejection    w' = sigmoid((w - mean w) / std w) per scan (the differentiable rejection)
- *   register     WGICP with weights w', soft correspondences, to tight convergence
- *   loss         L = |T* - T_gt|_F (smoothed)
- *   backward     implicit gradient dL/dw' (backpropagate), rejection VJP, network backward
- * Pairs that do not converge, whose gradient is refused (not tight, ill-conditioned)
- * or whose registration failed outright (loss above a limit) are skipped and counted.
- * Gradients of a mini-batch are summed in pair order, clipped and applied with Adam.
+ *   rejection    w' = sigmoid((w - mean w) / std w) per scan (the differentiable
+ * rejection) register     WGICP with weights w', soft correspondences, to tight
+ * convergence loss         L = |T* - T_gt|_F (smoothed) backward     implicit gradient
+ * dL/dw' (backpropagate), rejection VJP, network backward Pairs that do not converge,
+ * whose gradient is refused (not tight, ill-conditioned) or whose registration failed
+ * outright (loss above a limit) are skipped and counted. Gradients of a mini-batch are
+ * summed in pair order, clipped and applied with Adam.
  *
  * Validation runs the deployed pipeline (no augmentation, constant-velocity guesses,
  * weights w' exactly as PointWeightEstimation outputs them) on held-out sequences;
@@ -44,71 +44,73 @@ namespace train
 /** \brief Everything a training run is parameterised by. */
 struct TrainerOptions {
   // --- schedule ---
-  std::uint32_t seed = 1;          ///< pair order, augmentation (the network's init is separate)
-  int epochs = 20;                 ///< upper bound on epochs
-  int pairs_per_epoch = 0;         ///< pairs drawn per epoch; 0 = every pair once
-  int batch_size = 4;              ///< pairs per Adam step
-  double learning_rate = 1e-3;     ///< Adam step size
-  double gradient_clip = 1.0;      ///< the batch gradient's norm is clipped to this (0 = off)
-  int patience = 4;                ///< stop after this many epochs without a better validation
-  int decay_patience = 2;          ///< halve the learning rate after this many (0 = never)
-  double max_minutes = 0.0;        ///< stop after this wall time (0 = no limit)
+  std::uint32_t seed = 1; ///< pair order, augmentation (the network's init is separate)
+  int epochs = 20;        ///< upper bound on epochs
+  int pairs_per_epoch = 0;     ///< pairs drawn per epoch; 0 = every pair once
+  int batch_size = 4;          ///< pairs per Adam step
+  double learning_rate = 1e-3; ///< Adam step size
+  double gradient_clip
+      = 1.0;                ///< the batch gradient's norm is clipped to this (0 = off)
+  int patience = 4;         ///< stop after this many epochs without a better validation
+  int decay_patience = 2;   ///< halve the learning rate after this many (0 = never)
+  double max_minutes = 0.0; ///< stop after this wall time (0 = no limit)
   std::vector<int> frame_steps{ 1, 2, 3 }; ///< pairs (t, t + s)
   // --- registration (training and validation) ---
-  int k_neighbours = 20;           ///< covariance neighbourhood
-  int soft_correspondences = 3;    ///< k_d
-  double soft_scale = 0.5;         ///< tau, metres
+  int k_neighbours = 20;        ///< covariance neighbourhood
+  int soft_correspondences = 3; ///< k_d
+  double soft_scale = 0.5;      ///< tau, metres
   double max_correspondence_distance = 1.5;
-  int max_iterations = 60;         ///< training pairs (validation: the registration's defaults)
-  double epsilon = 1e-10;          ///< training pairs' transformation and rotation epsilon (tight);
-                                   ///< validation runs with the registration's defaults
-  double max_loss = 0.5;           ///< pairs with a larger loss failed to register: skipped
+  int max_iterations = 60; ///< training pairs (validation: the registration's defaults)
+  double epsilon = 1e-10;  ///< training pairs' transformation and rotation epsilon
+                          ///< (tight); validation runs with the registration's defaults
+  double max_loss = 0.5; ///< pairs with a larger loss failed to register: skipped
   /** \brief Hard rejection ratios drawn uniformly per training pair (on top of the soft
    * rejection), so the weights also learn to work when the lowest are dropped as at
    * inference; validation averages the same ratios. Default {0} (soft only). */
   std::vector<double> rejection_ratios{ 0.0 };
   // --- augmentation (training only) ---
   bool augment = true;
-  double yaw_range_deg = 180.0;    ///< uniform in [-yaw, yaw]
-  double dropout = 0.1;            ///< fraction of points dropped, per scan
-  double range_noise = 0.01;       ///< metres, along each point's ray
+  double yaw_range_deg = 180.0;            ///< uniform in [-yaw, yaw]
+  double dropout = 0.1;                    ///< fraction of points dropped, per scan
+  double range_noise = 0.01;               ///< metres, along each point's ray
   double identity_guess_probability = 0.3; ///< else constant velocity
   // --- compute ---
-  int threads = 0;                 ///< 0 = all cores; results do not depend on it
+  int threads = 0; ///< 0 = all cores; results do not depend on it
 };
 
 /** \brief Outcome of one pair. */
 struct PairResult {
-  bool converged = false;          ///< registration converged
-  bool has_gradient = false;       ///< the implicit gradient was available (training)
-  double loss = 0.0;               ///< |T* - T_gt|_F (smoothed)
-  double translation_error = 0.0;  ///< metres, |t(T_gt^-1 T*)|
-  double rotation_error = 0.0;     ///< degrees
+  bool converged = false;         ///< registration converged
+  bool has_gradient = false;      ///< the implicit gradient was available (training)
+  double loss = 0.0;              ///< |T* - T_gt|_F (smoothed)
+  double translation_error = 0.0; ///< metres, |t(T_gt^-1 T*)|
+  double rotation_error = 0.0;    ///< degrees
 };
 
 /** \brief Validation summary over the held-out pairs. */
 struct ValidationResult {
-  double loss = 0.0;               ///< mean loss of the converged pairs
-  double translation_error = 0.0;  ///< mean, metres
-  double rotation_error = 0.0;     ///< mean, degrees
-  int pairs = 0;                   ///< pairs evaluated
-  int failed = 0;                  ///< not converged or above max_loss (counted at max_loss)
-  /** \brief Mean translation error of each validation sequence (metres, converged pairs). */
+  double loss = 0.0;              ///< mean loss of the converged pairs
+  double translation_error = 0.0; ///< mean, metres
+  double rotation_error = 0.0;    ///< mean, degrees
+  int pairs = 0;                  ///< pairs evaluated
+  int failed = 0; ///< not converged or above max_loss (counted at max_loss)
+  /** \brief Mean translation error of each validation sequence (metres, converged
+   * pairs). */
   std::vector<double> sequence_translation_error;
 };
 
 /** \brief One epoch's log line. */
 struct EpochRecord {
   int epoch = 0;
-  double train_loss = 0.0;         ///< mean loss of the pairs that gave a gradient
-  int train_pairs = 0;             ///< pairs that gave a gradient
+  double train_loss = 0.0; ///< mean loss of the pairs that gave a gradient
+  int train_pairs = 0;     ///< pairs that gave a gradient
   int skipped_not_converged = 0;
-  int skipped_no_gradient = 0;     ///< refused: not tight enough or ill-conditioned
-  int skipped_failed = 0;          ///< converged with a loss above max_loss
+  int skipped_no_gradient = 0; ///< refused: not tight enough or ill-conditioned
+  int skipped_failed = 0;      ///< converged with a loss above max_loss
   ValidationResult validation;
-  bool best = false;               ///< the best validation so far (parameters kept)
-  double learning_rate = 0.0;      ///< Adam's step size after this epoch
-  double seconds = 0.0;            ///< wall time since the start of training
+  bool best = false;          ///< the best validation so far (parameters kept)
+  double learning_rate = 0.0; ///< Adam's step size after this epoch
+  double seconds = 0.0;       ///< wall time since the start of training
 };
 
 /** \brief A training pair: frames target and source = target + step of a sequence. */
@@ -125,26 +127,21 @@ public:
   explicit Trainer(const TrainerOptions& options);
   ~Trainer();
   Trainer(const Trainer&) = delete;
-  Trainer&
-  operator=(const Trainer&) = delete;
+  Trainer& operator=(const Trainer&) = delete;
 
   /** \brief A sequence to draw training pairs from. */
-  void
-  addTrainingSequence(std::shared_ptr<const Sequence> sequence);
+  void addTrainingSequence(std::shared_ptr<const Sequence> sequence);
 
   /** \brief A held-out sequence for validation (consecutive pairs, s = 1). */
-  void
-  addValidationSequence(std::shared_ptr<const Sequence> sequence);
+  void addValidationSequence(std::shared_ptr<const Sequence> sequence);
 
   /** \brief Number of training pairs (all sequences, all frame steps). */
-  std::size_t
-  numTrainingPairs() const;
+  std::size_t numTrainingPairs() const;
 
   /** \brief Mean and standard deviation of every network input over the training
    * clouds (without augmentation), for WeightNetwork::setInputStandardization.
    * \throws std::runtime_error when there is no training cloud */
-  void
-  inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const;
+  void inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const;
 
   /** \brief One pair through the pipeline.
    * \param[in] network the weights (parameters and standardisation); nullptr = plain
@@ -157,19 +154,17 @@ public:
    * \param[in] rejection_ratio hard rejection of the lowest-weighted points (rejected
    *             points get no gradient)
    */
-  PairResult
-  runPair(const core::WeightNetwork<float>* network,
-          const Cloud& target,
-          const Cloud& source,
-          const Eigen::Matrix4d& T_gt,
-          const Eigen::Matrix4d& guess,
-          Eigen::VectorXf* gradient,
-          double rejection_ratio = 0.0);
+  PairResult runPair(const core::WeightNetwork<float>* network,
+                     const Cloud& target,
+                     const Cloud& source,
+                     const Eigen::Matrix4d& T_gt,
+                     const Eigen::Matrix4d& guess,
+                     Eigen::VectorXf* gradient,
+                     double rejection_ratio = 0.0);
 
   /** \brief Validation of network (nullptr = plain GICP) on the held-out sequences,
    * averaged over the options' rejection ratios (plain GICP: ratio 0 only). */
-  ValidationResult
-  validate(const core::WeightNetwork<float>* network);
+  ValidationResult validate(const core::WeightNetwork<float>* network);
 
   /** \brief Train network in place; on return it holds the parameters of the best
    * validation epoch (the last epoch's when there is no validation data). The network
@@ -177,16 +172,16 @@ public:
    * input standardisation first (inputStatistics). \throws std::invalid_argument for
    * another input size, std::runtime_error when there are no training pairs
    * \param[in] on_epoch called after each epoch (logging), may be empty
-   * \param[in] on_pair called after each pair with (done, of, running mean loss), may be empty
-   * \return one record per epoch; record 0 is the untrained network's validation */
+   * \param[in] on_pair called after each pair with (done, of, running mean loss), may
+   * be empty \return one record per epoch; record 0 is the untrained network's
+   * validation */
   std::vector<EpochRecord>
   train(core::WeightNetwork<float>& network,
         const std::function<void(const EpochRecord&)>& on_epoch = {},
         const std::function<void(int, int, double)>& on_pair = {});
 
   /** \brief The options in use. */
-  const TrainerOptions&
-  getOptions() const
+  const TrainerOptions& getOptions() const
   {
     return options_;
   }
@@ -212,8 +207,8 @@ private:
 /** \brief The weights the registration uses for one cloud: the network's output
  * passed through the rejection transform sigmoid((w - mean) / std) (what training
  * optimises and PointWeightEstimation outputs by default). */
-std::vector<float>
-deployedWeights(core::WeightNetwork<float>& network, const Eigen::MatrixXf& features);
+std::vector<float> deployedWeights(core::WeightNetwork<float>& network,
+                                   const Eigen::MatrixXf& features);
 
 } // namespace train
 } // namespace pcl_wgicp
