@@ -221,7 +221,9 @@ TEST(FuzzRegressions, PcdHugeWidthIsRejected)
                       "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4294967296\n"
                       "HEIGHT 4294967296\nPOINTS 0\nDATA binary\n");
   const std::string error = sequenceErrorOf([&] { pcl_wgicp::loadPcd(file.path()); });
-  EXPECT_NE(error.find("above 2^32 - 1"), std::string::npos) << error;
+  // Refused before any allocation, naming the file and the size fields at fault.
+  EXPECT_EQ(error.find(file.path()), 0u) << error;
+  EXPECT_NE(error.find("WIDTH"), std::string::npos) << error;
 }
 
 // fromPCLPointCloud2 indexed an empty cloud (UB) for a PLY of zero vertices.
