@@ -117,7 +117,9 @@ TEST(ExampleTraining, TinyTrainThenEvaluate)
   EXPECT_NE(md.str().find("| learned 50% |"), std::string::npos);
   std::stringstream svg;
   svg << std::ifstream(dir / "r/error_vs_rejection.svg").rdbuf();
-  EXPECT_EQ(svg.str().rfind("<svg", 0), 0u);
+  // An SVG document: Cairo writes the XML declaration, then the <svg> element.
+  EXPECT_EQ(svg.str().rfind("<?xml", 0), 0u);
+  EXPECT_NE(svg.str().find("<svg"), std::string::npos);
   EXPECT_NE(svg.str().find("</svg>"), std::string::npos);
   // 3 drives x 2 pairs x 15 methods, and a header.
   EXPECT_EQ(readLines(dir / "r/per_frame.csv").size(), 91u);
