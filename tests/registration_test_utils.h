@@ -60,10 +60,14 @@ translationError(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B)
 inline double
 rotationErrorDeg(const Eigen::Matrix4d& A, const Eigen::Matrix4d& B)
 {
+  // atan2(sin, cos) from the skew and trace parts: accurate for small angles
+  // and insensitive (to first order) to a slightly non-orthonormal rotation,
+  // such as a float matrix, where acos((trace - 1) / 2) amplifies rounding.
   const Eigen::Matrix3d dR
       = A.topLeftCorner<3, 3>().transpose() * B.topLeftCorner<3, 3>();
-  const double c = std::max(-1.0, std::min(1.0, 0.5 * (dR.trace() - 1.0)));
-  return std::acos(c) * 180.0 / M_PI;
+  const Eigen::Vector3d axis(
+      dR(2, 1) - dR(1, 2), dR(0, 2) - dR(2, 0), dR(1, 0) - dR(0, 1));
+  return std::atan2(0.5 * axis.norm(), 0.5 * (dR.trace() - 1.0)) * 180.0 / M_PI;
 }
 
 /** A rigid transform from Euler angles (degrees, Z-Y-X) and a translation (metres). */

@@ -285,6 +285,10 @@ TEST(DegenerateScenes, FarFromOriginDoubleTransform)
   expectSameAccuracyFarFromOrigin<double>();
 }
 
-// Scalar = float: pending, see tests/pending_degenerate.cpp.txt.
+// The default Scalar = float: the solver works in double whatever Scalar is.
+TEST(DegenerateScenes, FarFromOriginFloatTransform)
+{
+  expectSameAccuracyFarFromOrigin<float>();
+}
 
 } // namespace

@@ -259,3 +259,98 @@ TEST(WGICPCore, LevenbergMarquardtRecoversAKnownTransform)
   EXPECT_EQ(solveLevenbergMarquardt(factor, Eigen::Matrix4d::Identity(), one).status,
             LmStatus::max_iterations);
 }
+
+namespace
+{
+
+/** Ground, two walls and a slanted plane, 5 mm noise (the cycling scene of
+ * the reliability issue: 300 source / 400 target points). */
+KdTree::Points
+groundWallsSlant(unsigned seed, int n)
+{
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  KdTree::Points pts;
+  for (int i = 0; i < n; ++i) {
+    const float a = u(rng), b = u(rng), which = u(rng);
+    if (which < 0.4f) {
+      pts.emplace_back(-4.0f + 8.0f * a, -4.0f + 8.0f * b, noise(rng));
+    } else if (which < 0.6f) {
+      pts.emplace_back(4.0f + noise(rng), -4.0f + 8.0f * a, 3.0f * b);
+    } else if (which < 0.8f) {
+      pts.emplace_back(-4.0f + 8.0f * a, 4.0f + noise(rng), 3.0f * b);
+    } else {
+      const float x = -3.0f + 3.0f * a, y = -3.0f + 3.0f * b;
+      pts.emplace_back(x, y, 0.5f + 0.4f * x + 0.3f * y + noise(rng));
+    }
+  }
+  return pts;
+}
+
+} // namespace
+
+// Hard correspondences (k_d = 1) at tight tolerances: the neighbour sets cycle
+// and plain LM runs into its iteration limit; with the cycle freeze it
+// converges on the frozen sets, to a stationary point of that set.
+TEST(WGICPCore, CyclingCorrespondencesAreFrozenAndConverge)
+{
+  const unsigned seed = 5;
+  std::mt19937 rng(seed * 7919);
+  std::uniform_real_distribution<double> m(-1.0, 1.0);
+  Vector6d xi;
+  xi << 0.03 * m(rng), 0.03 * m(rng), 0.08 * m(rng), 0.4 * m(rng), 0.4 * m(rng),
+      0.05 * m(rng);
+  const Eigen::Matrix4d T_true = leftPerturb(xi, Eigen::Matrix4d::Identity());
+  const Eigen::Matrix4d inv = T_true.inverse();
+  Problem p;
+  p.target = groundWallsSlant(2 * seed, 400);
+  for (const auto& q : groundWallsSlant(2 * seed + 1, 300))
+    p.source.push_back(
+        (inv.topLeftCorner<3, 3>() * q.cast<double>() + inv.topRightCorner<3, 1>())
+            .cast<float>());
+  KdTree source_tree;
+  source_tree.build(p.source);
+  p.target_tree.build(p.target);
+  ASSERT_TRUE(computeCovariances(source_tree, p.source, 20, 1e-3, 1, p.source_cov));
+  ASSERT_TRUE(computeCovariances(p.target_tree, p.target, 20, 1e-3, 1, p.target_cov));
+  p.source_w.assign(p.source.size(), 1.0);
+  p.target_w.assign(p.target.size(), 1.0);
+  for (std::size_t i = 0; i < p.source.size(); ++i)
+    p.active.push_back(static_cast<int>(i));
+  FactorSettings fs;
+  fs.num_neighbours = 1;
+  fs.max_sq_distance = 4.0; // 2 m
+  LmSettings lm;
+  lm.rotation_epsilon = 1e-11;
+  lm.translation_epsilon = 1e-11;
+  lm.max_iterations = 200;
+
+  lm.freeze_on_cycle = false;
+  WgicpFactor plain(p.input(), kdTreeSearch(p.target_tree), fs);
+  const LmResult cycling
+      = solveLevenbergMarquardt(plain, Eigen::Matrix4d::Identity(), lm);
+  EXPECT_EQ(cycling.status, LmStatus::max_iterations);
+  EXPECT_FALSE(cycling.neighbours_frozen);
+
+  lm.freeze_on_cycle = true;
+  WgicpFactor factor(p.input(), kdTreeSearch(p.target_tree), fs);
+  const LmResult r = solveLevenbergMarquardt(factor, Eigen::Matrix4d::Identity(), lm);
+  ASSERT_EQ(r.status, LmStatus::converged);
+  EXPECT_TRUE(r.neighbours_frozen);
+  EXPECT_GT(r.frozen_at, 2);
+  EXPECT_LT(r.iterations, lm.max_iterations);
+  EXPECT_TRUE(factor.neighboursFrozen());
+  EXPECT_LT(
+      (r.transformation.topRightCorner<3, 1>() - T_true.topRightCorner<3, 1>()).norm(),
+      0.02);
+  // Stationary on the frozen set: its Gauss-Newton step at the result is tiny.
+  const LinearSystem at = factor.linearize(r.transformation);
+  const Vector6d step = at.H.ldlt().solve(-at.g);
+  EXPECT_LT(step.norm(), 1e-8);
+  // The frozen sets are the ones linearize() keeps using.
+  std::vector<int> frozen_targets;
+  for (const FactorPair& pair : factor.pairs())
+    frozen_targets.push_back(pair.target);
+  EXPECT_EQ(frozen_targets, factor.frozenNeighbours());
+}

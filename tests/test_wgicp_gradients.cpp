@@ -280,16 +280,28 @@ TEST(WGICP, GradientsRefusedWhenInvalid)
   }
   {
     // Hard correspondences can have no fixed point at all: on this scene the
-    // solver ends in a 2-cycle of neighbour sets (the pose alternates by
-    // ~2e-4), reported as not converged; no gradient exists there.
+    // neighbour sets cycle (the pose alternates by ~2e-4 without the freeze,
+    // test_wgicp_core pins that). The solver freezes the sets at the cycle and
+    // converges on them; the gradient of that frozen-set optimum exists.
     const Pair cyclic = makePair(300, 21);
     WGICP reg;
     configure(reg, cyclic, 1);
     Cloud out;
     reg.align(out);
-    EXPECT_EQ(reg.getSolverStatus(), pcl_wgicp::core::LmStatus::max_iterations);
-    EXPECT_FALSE(reg.computeGradients());
+    ASSERT_TRUE(reg.hasConverged()) << pcl_wgicp::core::toString(reg.getSolverStatus());
+    EXPECT_TRUE(reg.getNeighboursFrozen());
+    const Eigen::Matrix4d T = reg.getFinalTransformation();
+    EXPECT_LT((T.topRightCorner<3, 1>() - cyclic.T_gt.topRightCorner<3, 1>()).norm(),
+              0.02);
+    ASSERT_TRUE(reg.computeGradients());
+    EXPECT_LE(reg.getGradientStepNorm(), pcl_wgicp::core::kMaxFixedPointStep);
     EXPECT_TRUE(allFinite(reg));
+    // A second align from the same guess reaches the same frozen optimum.
+    WGICP again;
+    configure(again, cyclic, 1);
+    again.align(out);
+    EXPECT_TRUE(again.getNeighboursFrozen());
+    EXPECT_EQ(again.getFinalTransformation(), reg.getFinalTransformation());
     // Soft correspondences on the same scene are smooth and do converge.
     WGICP soft;
     configure(soft, cyclic, 4);

@@ -22,7 +22,6 @@
  */
 #pragma once
 
-#include <pcl_wgicp/core/implicit_gradient.h>
 #include <pcl_wgicp/core/weighted_gicp.h>
 #include <pcl_wgicp/lazy_kdtree.h>
 #include <pcl_wgicp/point_types.h>
@@ -329,6 +328,16 @@ public:
     return solver_status_;
   }
 
+  /** \brief True when the last alignment's hard correspondences cycled (no
+   * fixed point of the nearest-neighbour search exists there) and it converged
+   * on the neighbour sets frozen at the cycle; hasConverged() is then true, the
+   * pose is that frozen set's optimum, and computeGradients() differentiates it
+   * with the set held fixed. */
+  inline bool getNeighboursFrozen() const
+  {
+    return neighbours_frozen_;
+  }
+
   /** \brief Align, see pcl::Registration::align (resets hasConverged first). */
   inline void align(PointCloudSource& output)
   {
@@ -340,6 +349,7 @@ public:
   {
     converged_ = false;
     solver_status_ = core::LmStatus::numerical_failure;
+    neighbours_frozen_ = false;
     Registration::align(output, guess);
   }
 
@@ -477,6 +487,7 @@ protected:
   std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>> mahalanobis_;
   Matrix6d final_hessian_ = Matrix6d::Zero();
   core::LmStatus solver_status_ = core::LmStatus::numerical_failure;
+  bool neighbours_frozen_ = false;
   Eigen::MatrixXd jacobian_source_weights_;
   Eigen::MatrixXd jacobian_target_weights_;
   Eigen::MatrixXd jacobian_source_points_;

@@ -2,6 +2,8 @@
 // pcl::GeneralizedIterativeClosestPoint entry points, on the core's arrays.
 #include <pcl_wgicp/core/weighted_gicp.h>
 
+#include <pcl_wgicp/core/se3.h>
+
 #include <Eigen/Geometry>
 
 #include <algorithm>

@@ -2,7 +2,9 @@
 // solve, the final Hessian and the implicit gradient, compiled once.
 #include <pcl_wgicp/core/weighted_gicp.h>
 
+#include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/implicit_gradient.h>
+#include <pcl_wgicp/core/se3.h>
 
 #include <Eigen/Geometry>
 
@@ -78,6 +80,7 @@ WeightedGicp::swapSourceAndTarget()
 {
   std::swap(source_, target_);
   last_status_ = LmStatus::numerical_failure;
+  frozen_neighbours_.clear();
 }
 
 bool
@@ -244,6 +247,7 @@ WeightedGicp::align(const Eigen::Matrix4d& guess,
 {
   WeightedGicpResult result;
   last_status_ = LmStatus::numerical_failure;
+  frozen_neighbours_.clear();
   source_.active.clear();
   target_.active.clear();
   if (!guess.allFinite()) {
@@ -281,6 +285,16 @@ WeightedGicp::align(const Eigen::Matrix4d& guess,
       || !lm_result.transformation.allFinite()) {
     result.error = toString(lm_result.status);
     return result;
+  }
+  if (lm_result.neighbours_frozen && lm_result.status == LmStatus::converged) {
+    // Converged on a frozen set; if a fresh search at the optimum finds the
+    // same sets, it is a fixed point of the algorithm after all.
+    WgicpFactor fresh(factorInput(), targetSearch(), factorSettings());
+    fresh.linearize(lm_result.transformation);
+    if (fresh.neighbourSignature() != factor.neighbourSignature()) {
+      result.neighbours_frozen = true;
+      frozen_neighbours_ = factor.frozenNeighbours();
+    }
   }
   result.hessian = lm_result.last_system.H;
   // M of the last linearisation (first neighbour for soft correspondences).
@@ -331,6 +345,8 @@ WeightedGicp::implicitGradient(
   const FactorInput input = factorInput();
   const FactorSettings settings = factorSettings();
   WgicpFactor factor(input, targetSearch(), settings);
+  if (!frozen_neighbours_.empty())
+    factor.freezeNeighbours(frozen_neighbours_);
   const LinearSystem sys = factor.linearize(T);
   if (sys.num_pairs < std::max(1, settings_.min_correspondences)) {
     why = "too few correspondences at the final transformation ("

@@ -11,8 +11,8 @@
  */
 #pragma once
 
-#include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/kdtree.h>
+#include <pcl_wgicp/core/types.h>
 
 #include <Eigen/Core>
 

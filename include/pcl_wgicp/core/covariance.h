@@ -11,6 +11,7 @@
 #pragma once
 
 #include <pcl_wgicp/core/kdtree.h>
+#include <pcl_wgicp/core/types.h>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -23,9 +24,6 @@ namespace pcl_wgicp
 {
 namespace core
 {
-
-using Matrix3dVector
-    = std::vector<Eigen::Matrix3d, Eigen::aligned_allocator<Eigen::Matrix3d>>;
 
 /** \brief Eigen-decomposition of a neighbourhood's sample covariance. */
 struct NeighbourhoodEigen {

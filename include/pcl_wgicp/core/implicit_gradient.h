@@ -80,10 +80,6 @@ struct FixedPointSystem {
   }
 };
 
-/** \brief The weight 1e-6 below which WgicpFactor clamps w^B inside the
- * softmax (its kMinTargetWeight). Below it the softmax does not depend on w^B. */
-constexpr double kSoftmaxMinTargetWeight = 1e-6;
-
 namespace detail
 {
 

@@ -5,6 +5,8 @@
  */
 #pragma once
 
+#include <pcl_wgicp/core/types.h>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -14,9 +16,6 @@ namespace pcl_wgicp
 {
 namespace core
 {
-
-using Vector6d = Eigen::Matrix<double, 6, 1>;
-using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 /** \brief The skew-symmetric matrix [v]x with [v]x * u = v x u. */
 inline Eigen::Matrix3d

@@ -14,7 +14,7 @@
 
 #include <pcl_wgicp/core/cloud_state.h>
 #include <pcl_wgicp/core/lm_solver.h>
-#include <pcl_wgicp/core/se3.h>
+#include <pcl_wgicp/core/types.h>
 #include <pcl_wgicp/core/wgicp_factor.h>
 
 #include <Eigen/Core>
@@ -72,6 +72,10 @@ struct WeightedGicpResult {
   /** \brief M of the first pair of each active source (identity when it had
    * none), indexed like the source cloud. */
   Matrix3dVector mahalanobis;
+  /** \brief The correspondences cycled and the pose is the optimum of a frozen
+   * neighbour set, not a fixed point of the nearest-neighbour search
+   * (core/lm_solver.h); implicit gradients use the frozen set. */
+  bool neighbours_frozen = false;
 };
 
 /** \brief Weighted GICP on two cloud states. */
@@ -175,6 +179,7 @@ private:
   CloudState source_;
   CloudState target_;
   LmStatus last_status_ = LmStatus::numerical_failure;
+  std::vector<int> frozen_neighbours_; ///< of the last align(); empty: not frozen
   double gradient_step_norm_ = std::numeric_limits<double>::infinity();
   double gradient_reciprocal_condition_ = 0.0;
 };

@@ -17,16 +17,13 @@
  */
 #pragma once
 
-#include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/kdtree.h>
-#include <pcl_wgicp/core/parallel_reduce.h>
-#include <pcl_wgicp/core/se3.h>
+#include <pcl_wgicp/core/types.h>
 
 #include <Eigen/Core>
 
-#include <cmath>
+#include <cstdint>
 #include <functional>
-#include <limits>
 #include <vector>
 
 namespace pcl_wgicp
@@ -44,21 +41,12 @@ using NeighbourSearch = std::function<int(int source,
                                           int* indices,
                                           float* sq_dists)>;
 
-/** \brief Neighbour search through one of our kd-trees. */
-inline NeighbourSearch
-kdTreeSearch(const KdTree& tree)
-{
-  return
-      [&tree](int, const Eigen::Vector3f& q, int k, float max_sq, int* idx, float* sq)
-          -> int {
-        if (k == 1)
-          return tree.nearest(q, max_sq, idx[0], sq[0]) ? 1 : 0;
-        int found = tree.knn(q, k, idx, sq);
-        while (found > 0 && !(sq[found - 1] < max_sq))
-          --found;
-        return found;
-      };
-}
+/** \brief Neighbour search through one of our kd-trees (kept by reference). */
+NeighbourSearch kdTreeSearch(const KdTree& tree);
+
+/** \brief The weight below which the factor clamps w^B inside the softmax;
+ * below it the softmax does not depend on w^B. */
+constexpr double kSoftmaxMinTargetWeight = 1e-6;
 
 /** \brief Parameters of the objective. */
 struct FactorSettings {
@@ -111,52 +99,38 @@ class WgicpFactor
 public:
   WgicpFactor(const FactorInput& input,
               NeighbourSearch search,
-              const FactorSettings& settings)
-      : in_(input), search_(std::move(search)), settings_(settings)
-  {
-    kd_ = std::max(1, settings_.num_neighbours);
-    pairs_.assign(in_.active_source->size() * static_cast<std::size_t>(kd_),
-                  FactorPair());
-  }
+              const FactorSettings& settings);
 
   /** \brief Search neighbours at T, evaluate omega and M there, cache them and
    * return the Gauss-Newton system at T. */
-  LinearSystem linearize(const Eigen::Matrix4d& T)
-  {
-    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-    const Eigen::Vector3d t = T.topRightCorner<3, 1>();
-    const int n = static_cast<int>(in_.active_source->size());
-    auto block = [&](int begin, int end, LinearSystem& acc) {
-      std::vector<int> idx(kd_);
-      std::vector<float> sq(kd_);
-      std::vector<double> logits(kd_);
-      for (int s = begin; s < end; ++s)
-        linearizeSource(s, R, t, idx.data(), sq.data(), logits.data(), acc);
-    };
-    return deterministicReduce(n, settings_.threads, LinearSystem(), block);
-  }
+  LinearSystem linearize(const Eigen::Matrix4d& T);
 
   /** \brief E(T) with the neighbours, omega and M cached by the last linearize(). */
-  double evaluate(const Eigen::Matrix4d& T) const
+  double evaluate(const Eigen::Matrix4d& T) const;
+
+  /** \brief A hash (FNV-1a) of the neighbour sets the last linearize() found:
+   * equal sets give equal signatures. */
+  std::uint64_t neighbourSignature() const;
+
+  /** \brief From now on linearize() keeps the neighbour sets of the last
+   * linearize() instead of searching; omega, M and d are still evaluated at
+   * each pose. LM freezes them when the correspondences cycle. */
+  void freezeNeighbours();
+
+  /** \brief Freeze given neighbour sets (slots as pairs(), -1 empty), e.g. the
+   * frozenNeighbours() of an earlier factor on the same input; ignored when
+   * their number does not match. */
+  void freezeNeighbours(std::vector<int> targets);
+
+  /** \brief The frozen neighbour sets (empty unless frozen). */
+  const std::vector<int>& frozenNeighbours() const
   {
-    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-    const Eigen::Vector3d t = T.topRightCorner<3, 1>();
-    const int n = static_cast<int>(in_.active_source->size());
-    auto block = [&](int begin, int end, double& acc) {
-      for (int s = begin; s < end; ++s) {
-        const int i = (*in_.active_source)[s];
-        const Eigen::Vector3d p = R * (*in_.source_points)[i].cast<double>() + t;
-        const double wa = (*in_.source_weights)[i];
-        for (int m = 0; m < kd_; ++m) {
-          const FactorPair& pr = pairs_[static_cast<std::size_t>(s) * kd_ + m];
-          if (pr.target < 0)
-            continue;
-          const Eigen::Vector3d d = (*in_.target_points)[pr.target].cast<double>() - p;
-          acc += wa * pr.omega * d.dot(pr.mahalanobis * d);
-        }
-      }
-    };
-    return deterministicReduce(n, settings_.threads, 0.0, block);
+    return frozen_;
+  }
+
+  bool neighboursFrozen() const
+  {
+    return !frozen_.empty();
   }
 
   /** \brief Cached pairs: slots [s * k_d, (s + 1) * k_d) belong to active source s. */
@@ -182,75 +156,14 @@ private:
                        int* idx,
                        float* sq,
                        double* logits,
-                       LinearSystem& acc)
-  {
-    const int i = (*in_.active_source)[s];
-    FactorPair* slots = &pairs_[static_cast<std::size_t>(s) * kd_];
-    for (int m = 0; m < kd_; ++m)
-      slots[m].target = -1;
-    const Eigen::Vector3d a = (*in_.source_points)[i].cast<double>();
-    const Eigen::Vector3d p = R * a + t;
-    const int found = search_(i,
-                              p.cast<float>(),
-                              kd_,
-                              static_cast<float>(settings_.max_sq_distance),
-                              idx,
-                              sq);
-    if (found <= 0)
-      return;
-
-    // omega: w^B for hard correspondences, the softmax over the neighbours for soft.
-    if (kd_ == 1) {
-      logits[0] = (*in_.target_weights)[idx[0]];
-    } else {
-      double max_logit = -std::numeric_limits<double>::infinity();
-      for (int m = 0; m < found; ++m) {
-        const Eigen::Vector3d d = (*in_.target_points)[idx[m]].cast<double>() - p;
-        const double rho
-            = std::sqrt(d.squaredNorm() + settings_.delta * settings_.delta);
-        const double wb = std::max((*in_.target_weights)[idx[m]], kMinTargetWeight);
-        logits[m] = -rho / (settings_.tau * wb);
-        max_logit = std::max(max_logit, logits[m]);
-      }
-      double sum = 0.0;
-      for (int m = 0; m < found; ++m) {
-        logits[m] = std::exp(logits[m] - max_logit);
-        sum += logits[m];
-      }
-      for (int m = 0; m < found; ++m)
-        logits[m] /= sum;
-    }
-
-    const double wa = (*in_.source_weights)[i];
-    const Eigen::Matrix3d RCR = R * (*in_.source_covariances)[i] * R.transpose();
-    Eigen::Matrix<double, 3, 6> J;
-    J.leftCols<3>() = skew(p);
-    J.rightCols<3>() = -Eigen::Matrix3d::Identity();
-    for (int m = 0; m < found; ++m) {
-      FactorPair& pr = slots[m];
-      pr.target = idx[m];
-      pr.omega = logits[m];
-      pr.mahalanobis = ((*in_.target_covariances)[idx[m]] + RCR).inverse();
-      const double w = wa * pr.omega;
-      if (w == 0.0)
-        continue;
-      const Eigen::Vector3d d = (*in_.target_points)[idx[m]].cast<double>() - p;
-      const Eigen::Matrix<double, 3, 6> MJ = pr.mahalanobis * J;
-      const Eigen::Vector3d Md = pr.mahalanobis * d;
-      acc.H.noalias() += w * J.transpose() * MJ;
-      acc.g.noalias() += w * J.transpose() * Md;
-      acc.cost += w * d.dot(Md);
-      ++acc.num_pairs;
-    }
-  }
-
-  static constexpr double kMinTargetWeight = 1e-6;
+                       LinearSystem& acc);
 
   FactorInput in_;
   NeighbourSearch search_;
   FactorSettings settings_;
   int kd_ = 1;
   std::vector<FactorPair> pairs_;
+  std::vector<int> frozen_; ///< frozen neighbour sets, slots as pairs_; empty: search
 };
 
 } // namespace core

@@ -205,6 +205,7 @@ PCL_WGICP_CLASS::computeTransformation(PointCloudSource& output, const Matrix4& 
       = core_.align(guess.template cast<double>(), *indices_);
   nr_iterations_ = r.iterations;
   solver_status_ = r.status;
+  neighbours_frozen_ = r.neighbours_frozen;
   if (!r.error.empty())
     return fail(output, guess, r.error.c_str());
 

@@ -6,6 +6,8 @@
 
 #include <pcl_wgicp/wgicp.h>
 
+#include <pcl_wgicp/core/implicit_gradient.h>
+
 #include <pcl/console/print.h>
 
 #include <string>
