@@ -10,6 +10,7 @@
 // The cloud is every 12th point of the real KITTI scan
 // $PCL_WGICP_DATA_DIR/kitti_bin_frames/000000.bin (10k points); without the data
 // a synthetic street of 10k points stands in (the output says which).
+#include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 

@@ -1,4 +1,5 @@
 // Explicit instantiations of PointWeightEstimation for the common point types.
+#define PCL_WGICP_COMPILING_INSTANTIATIONS
 #include <pcl_wgicp/point_weight_estimation.h>
 
 template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZ>;

@@ -1,5 +1,6 @@
 // PointWeightEstimation: sizes, ranges, invalid points, model handling, and
 // covariances identical to the ones the registration computes itself.
+#include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>

@@ -211,12 +211,17 @@ private:
 
 } // namespace pcl_wgicp
 
+#if defined(PCL_NO_PRECOMPILE) || defined(PCL_WGICP_COMPILING_INSTANTIATIONS)
+// Template bodies for any point type (and for the library's instantiation unit).
 #include <pcl_wgicp/impl/point_weight_estimation.hpp>
-
-// Compiled once in the library for the common point types.
+#else
+// Compiled once in the library for the common point types; for another point
+// type include <pcl_wgicp/impl/point_weight_estimation.hpp> (or define
+// PCL_NO_PRECOMPILE), as for PCL's own features.
 extern template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZ>;
 extern template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZI>;
 extern template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZ,
                                                        pcl_wgicp::PointXYZW>;
 extern template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZI,
                                                        pcl_wgicp::PointXYZIW>;
+#endif

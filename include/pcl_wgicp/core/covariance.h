@@ -14,10 +14,7 @@
 #include <pcl_wgicp/core/types.h>
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
-#include <Eigen/StdVector>
 
-#include <algorithm>
 #include <vector>
 
 namespace pcl_wgicp
@@ -32,19 +29,7 @@ struct NeighbourhoodEigen {
 };
 
 /** \brief Closed-form eigen-decomposition of a symmetric 3x3 covariance. */
-inline NeighbourhoodEigen
-decomposeCovariance(const Eigen::Matrix3d& covariance)
-{
-  NeighbourhoodEigen out;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
-  solver.computeDirect(covariance);
-  out.eigenvalues = solver.eigenvalues().cwiseMax(0.0);
-  out.normal = solver.eigenvectors().col(0);
-  if (!out.normal.allFinite() || out.normal.squaredNorm() < 0.5)
-    out.normal
-        = Eigen::Vector3d::UnitZ(); // degenerate neighbourhood (coincident points)
-  return out;
-}
+NeighbourhoodEigen decomposeCovariance(const Eigen::Matrix3d& covariance);
 
 /** \brief GICP plane covariance U diag(1, 1, epsilon) U^T = I - (1 - epsilon) n n^T. */
 inline Eigen::Matrix3d
@@ -82,39 +67,13 @@ sampleCovariance(const PointArray& points, const int* indices, int count)
  * \param[out] eigen optional: the raw neighbourhood eigen-decomposition per point
  * \return false if the tree holds fewer than k points
  */
-inline bool
-computeCovariances(const KdTree& tree,
-                   const KdTree::Points& points,
-                   int k,
-                   double epsilon,
-                   int threads,
-                   Matrix3dVector& covariances,
-                   std::vector<NeighbourhoodEigen>* eigen = nullptr)
-{
-  if (k < 3 || static_cast<std::size_t>(k) > tree.size())
-    return false;
-  const int n = static_cast<int>(points.size());
-  covariances.assign(points.size(), Eigen::Matrix3d::Identity());
-  if (eigen)
-    eigen->assign(points.size(), NeighbourhoodEigen());
-#pragma omp parallel num_threads(std::max(1, threads))
-  {
-    std::vector<int> idx(k);
-    std::vector<float> d2(k);
-#pragma omp for schedule(dynamic, 256)
-    for (int i = 0; i < n; ++i) {
-      if (!points[i].allFinite())
-        continue;
-      const int found = tree.knn(points[i], k, idx.data(), d2.data());
-      const NeighbourhoodEigen e
-          = decomposeCovariance(sampleCovariance(points, idx.data(), found));
-      covariances[i] = regularizedCovariance(e.normal, epsilon);
-      if (eigen)
-        (*eigen)[i] = e;
-    }
-  }
-  return true;
-}
+bool computeCovariances(const KdTree& tree,
+                        const KdTree::Points& points,
+                        int k,
+                        double epsilon,
+                        int threads,
+                        Matrix3dVector& covariances,
+                        std::vector<NeighbourhoodEigen>* eigen = nullptr);
 
 } // namespace core
 } // namespace pcl_wgicp
