@@ -1,12 +1,22 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Helpers every test may use, compiled once: PCD loading and voxel filtering
+# (registration_test_utils.h) and the pcl::GICP reference (support/pcl_gicp.h).
+file(GLOB PCL_WGICP_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+add_library(pcl_wgicp_test_support STATIC ${PCL_WGICP_TEST_SUPPORT_SOURCES})
+target_link_libraries(pcl_wgicp_test_support PUBLIC pcl_wgicp PRIVATE pcl_wgicp_warnings)
+target_include_directories(pcl_wgicp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                           ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
 # Every tests/test_<unit>.cpp is one gtest executable.
 file(GLOB PCL_WGICP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source ${PCL_WGICP_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_warnings GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_test_support pcl_wgicp_warnings
+                        GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE PCL_WGICP_DATA_DIR="${PCL_WGICP_DATA_DIR}")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60

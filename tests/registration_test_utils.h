@@ -1,9 +1,9 @@
 // Small helpers shared by the registration tests: loading, downsampling, pose errors.
+// Loading and downsampling are compiled once (tests/support), not in every test.
 #pragma once
 
-#include <pcl/filters/voxel_grid.h>
-#include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
 
 #include <Eigen/Geometry>
 
@@ -14,27 +14,16 @@
 namespace pcl_wgicp_test
 {
 
+/** A PCD file as a cloud (empty when it cannot be read). Compiled once, for
+ * pcl::PointXYZ, in tests/support/registration_test_utils.cpp. */
 template <typename PointT>
-typename pcl::PointCloud<PointT>::Ptr
-loadPcd(const std::string& path)
-{
-  typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
-  if (pcl::io::loadPCDFile(path, *cloud) != 0)
-    cloud->clear();
-  return cloud;
-}
+typename pcl::PointCloud<PointT>::Ptr loadPcd(const std::string& path);
 
+/** A voxel-grid-filtered copy of a cloud (pcl::VoxelGrid, cubic leaf). Compiled
+ * once, for pcl::PointXYZ. */
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr
-voxelize(const typename pcl::PointCloud<PointT>::ConstPtr& cloud, float leaf)
-{
-  typename pcl::PointCloud<PointT>::Ptr out(new pcl::PointCloud<PointT>);
-  pcl::VoxelGrid<PointT> grid;
-  grid.setLeafSize(leaf, leaf, leaf);
-  grid.setInputCloud(cloud);
-  grid.filter(*out);
-  return out;
-}
+voxelize(const typename pcl::PointCloud<PointT>::ConstPtr& cloud, float leaf);
 
 /** A 4x4 matrix from a text file of 16 (or 12) whitespace-separated numbers. */
 inline Eigen::Matrix4d
