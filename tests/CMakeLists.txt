@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Helpers every test may use, compiled once: PCD loading and voxel filtering
-# (registration_test_utils.h) and the pcl::GICP reference (support/pcl_gicp.h).
+# (registration_test_utils.h).
 file(GLOB PCL_WGICP_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_library(pcl_wgicp_test_support STATIC ${PCL_WGICP_TEST_SUPPORT_SOURCES})

@@ -207,6 +207,8 @@ TEST(WeightNetworkLayers, MaxPoolValuesTiesAndGradient)
   std::shuffle(values.begin(), values.end(), rng);
   std::copy(values.begin(), values.end(), x.data());
   const VectorXd c = randomMatrix(3, 1, rng);
+  max.resize(3); // one value and index per row of x (found by AddressSanitizer)
+  arg.resize(3);
   const auto f = [&] {
     nn::maxPool<double>(x, max, arg);
     return c.dot(max);

@@ -3,11 +3,11 @@
 // outdoor pair, parity with pcl::GICP.
 #include <pcl_wgicp/wgicp.h>
 
-#include "pcl_gicp.h"
 #include "registration_test_utils.h"
 #include "test_data.h"
 
 #include <pcl/common/transforms.h>
+#include <pcl/registration/gicp.h>
 
 #include <gtest/gtest.h>
 

@@ -7,12 +7,7 @@ namespace pcl_wgicp
 namespace io
 {
 
-using detail::fail;
-using detail::matrixFromRowMajor3x4;
-using detail::parseFiniteNumbers;
-using detail::readWholeFile;
-using detail::splitLines;
-using detail::splitWords;
+using namespace detail; // the text-file helpers of text_file.h
 
 Eigen::Matrix4d
 loadKittiCalibration(const std::string& path)

@@ -13,12 +13,7 @@ namespace pcl_wgicp
 namespace io
 {
 
-using detail::fail;
-using detail::matrixFromRowMajor3x4;
-using detail::parseFiniteNumbers;
-using detail::readWholeFile;
-using detail::splitLines;
-using detail::splitWords;
+using namespace detail; // the text-file helpers of text_file.h
 
 PoseVector
 loadKittiPoses(const std::string& path)

@@ -131,19 +131,10 @@ XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) co
     if (!s.y_low.empty() && !s.y_high.empty())
       for (std::size_t i = 0; i < s.x.size(); ++i) {
         const double px = axes.px(s.x[i]);
-        canvas.line(px, axes.py(s.y_low[i]), px, axes.py(s.y_high[i]), s.colour, 1.3);
-        canvas.line(px - 4.0,
-                    axes.py(s.y_low[i]),
-                    px + 4.0,
-                    axes.py(s.y_low[i]),
-                    s.colour,
-                    1.3);
-        canvas.line(px - 4.0,
-                    axes.py(s.y_high[i]),
-                    px + 4.0,
-                    axes.py(s.y_high[i]),
-                    s.colour,
-                    1.3);
+        const double low = axes.py(s.y_low[i]), high = axes.py(s.y_high[i]);
+        canvas.line(px, low, px, high, s.colour, 1.3);
+        for (const double py : { low, high }) // the caps
+          canvas.line(px - 4.0, py, px + 4.0, py, s.colour, 1.3);
       }
     if (s.line_width > 0.0) {
       std::vector<std::pair<double, double>> points(s.x.size());

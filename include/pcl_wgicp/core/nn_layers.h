@@ -106,6 +106,7 @@ maxPool(const Eigen::Ref<const Eigen::Matrix<Scalar, -1, -1>>& A,
         Eigen::Ref<Eigen::Matrix<Scalar, -1, 1>> max,
         Eigen::Ref<Eigen::Matrix<Eigen::Index, -1, 1>> argmax)
 {
+  eigen_assert(max.size() == A.rows() && argmax.size() == A.rows());
   max = A.col(0);
   argmax.setZero();
   for (Eigen::Index j = 1; j < A.cols(); ++j)
