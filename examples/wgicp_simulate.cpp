@@ -132,6 +132,8 @@ main(int argc, char** argv)
       failWith("-slope must be within +-0.2");
     if (threads < 0)
       failWith("-threads must not be negative");
+    if (!calib.empty() && trajectory.empty())
+      failWith("-calib converts -trajectory poses; give -trajectory too");
     if (threads > 0)
       omp_set_num_threads(threads);
 

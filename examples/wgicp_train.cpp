@@ -45,7 +45,8 @@ printHelp(const char* program)
       "  -log <file.csv>       per-epoch log (default: <out>.csv)\n"
       "  -data <folder>        data folder (default $PCL_WGICP_DATA_DIR, else "
       "../shared/data);\n"
-      "                        absent: simulated drives on the built-in path only\n"
+      "                        absent, or -data none: simulated drives on the\n"
+      "                        built-in path only; a given folder must exist\n"
       "  -no_real              do not use the real scans\n"
       "  -sim_train <n>        simulated training drives, at most 4 (default 4)\n"
       "  -sim_frames <n>       frames per simulated drive (default: the splits', 40 "
@@ -113,7 +114,8 @@ main(int argc, char** argv)
     options.batch_size = 8;
     pcl::console::parse_argument(argc, argv, "-out", out);
     pcl::console::parse_argument(argc, argv, "-log", log);
-    pcl::console::parse_argument(argc, argv, "-data", data);
+    const bool data_given
+        = pcl::console::parse_argument(argc, argv, "-data", data) >= 0;
     pcl::console::parse_argument(argc, argv, "-sim_train", sim_train);
     pcl::console::parse_argument(argc, argv, "-real_repeat", real_repeat);
     pcl::console::parse_argument(argc, argv, "-sim_frames", sim_frames);
@@ -192,9 +194,13 @@ main(int argc, char** argv)
     };
     const pcl_wgicp::train::DataSplits splits;
     const bool have_data = pcl_wgicp::train::isDataDirectory(data);
+    if (data_given && data == "none")
+      data.clear();
+    else if (data_given && !have_data) // only the default may be absent
+      failWith("-data " + data + ": not a data folder (no README.md in it)");
     if (!have_data)
-      std::printf("no data folder at %s: simulated drives on the built-in path only\n",
-                  data.c_str());
+      std::printf("no data folder (%s): simulated drives on the built-in path only\n",
+                  data.empty() ? "-data none" : data.c_str());
     pcl_wgicp::train::Trainer trainer(options);
     std::ostringstream provenance;
     std::vector<std::string> validation_names;

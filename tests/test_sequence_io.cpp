@@ -236,6 +236,24 @@ TEST(Sequence, PcdTruncatedBinaryNamesByteOffset)
       { dir.file("t.pcd"), "truncated", "byte " + std::to_string(data_start), "1600" });
 }
 
+// A header claiming 4e9 points on a 10-point file: a readable error, not
+// std::bad_alloc from sizing the data buffer (scripts/bad_input_matrix.sh case 10).
+TEST(Sequence, PcdHeaderClaimingBillionsOfPointsIsAnError)
+{
+  TempDir dir;
+  pcl::io::savePCDFileBinary(dir.file("h.pcd"), makeCloud(10));
+  std::string bytes = readBytes(dir.file("h.pcd"));
+  for (const char* key : { "WIDTH 10", "POINTS 10" }) {
+    const std::size_t at = bytes.find(key);
+    ASSERT_NE(at, std::string::npos);
+    bytes.replace(
+        at, std::strlen(key), std::string(key, std::strlen(key) - 2) + "4000000000");
+  }
+  writeBytes(dir.file("h.pcd"), bytes);
+  expectSequenceError([&] { pcl_wgicp::loadPcd(dir.file("h.pcd")); },
+                      { dir.file("h.pcd"), "4000000000" });
+}
+
 TEST(Sequence, PcdTruncatedCompressedIsAnError)
 {
   TempDir dir;

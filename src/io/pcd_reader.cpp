@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
 
 namespace pcl_wgicp
 {
@@ -78,6 +79,18 @@ readScalar(const std::uint8_t* p, std::uint8_t datatype)
   }
 }
 
+/** The word after `key` on the header line starting with it ("?" if none). */
+std::string
+headerWord(const std::string& path, const std::string& key)
+{
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  for (int n = 0; n < 64 && std::getline(in, line); ++n)
+    if (line.rfind(key + " ", 0) == 0)
+      return line.substr(key.size() + 1, 32);
+  return "?";
+}
+
 bool
 isKnownDatatype(std::uint8_t datatype)
 {
@@ -128,45 +141,58 @@ checkAsciiData(const std::string& path,
              + std::to_string(data_line) + ", POINTS = " + std::to_string(points));
 }
 
-/** Why PCL could not decode a binary or binary_compressed data section, in words
- * with byte offsets (PCL has already refused the file; this only names the cause). */
-std::string
-describeDecodeFailure(const std::string& path,
-                      int data_type,
-                      std::size_t data_offset,
-                      std::uint64_t expected,
-                      std::uint64_t points)
+/** What is wrong with a binary or binary_compressed data section, in words with
+ * byte offsets. `definite` is false when its sizes agree with the header and only
+ * decoding can tell; the text then says it could not be decoded. */
+struct DataSectionCheck {
+  bool definite = true;
+  std::string text;
+};
+
+DataSectionCheck
+checkDataSection(const std::string& path,
+                 int data_type,
+                 std::size_t data_offset,
+                 std::uint64_t expected,
+                 std::uint64_t points)
 {
   std::error_code ec;
   const std::uint64_t size = std::filesystem::file_size(path, ec);
   const std::uint64_t available = size > data_offset ? size - data_offset : 0;
-  if (data_type == 1)
-    return available < expected
-               ? "truncated: binary data starts at byte " + std::to_string(data_offset)
-                     + " and needs " + std::to_string(expected) + " bytes for "
-                     + std::to_string(points) + " points, but the file ends after "
-                     + std::to_string(available) + " (at byte " + std::to_string(size)
-                     + ")"
-               : "PCL could not decode the binary data starting at byte "
-                     + std::to_string(data_offset);
+  if (data_type == 1) {
+    if (available < expected)
+      return { true,
+               "truncated: binary data starts at byte " + std::to_string(data_offset)
+                   + " and needs " + std::to_string(expected) + " bytes for "
+                   + std::to_string(points) + " points, but the file ends after "
+                   + std::to_string(available) + " (at byte " + std::to_string(size)
+                   + ")" };
+    return { false,
+             "PCL could not decode the binary data starting at byte "
+                 + std::to_string(data_offset) };
+  }
   if (available < 8)
-    return "truncated: the compressed-size words at byte " + std::to_string(data_offset)
-           + " are missing";
+    return { true,
+             "truncated: the compressed-size words at byte "
+                 + std::to_string(data_offset) + " are missing" };
   std::uint32_t sizes[2] = { 0, 0 }; // compressed, uncompressed
   std::ifstream in(path, std::ios::binary);
   in.seekg(static_cast<std::streamoff>(data_offset));
   in.read(reinterpret_cast<char*>(sizes), sizeof sizes);
   if (available - 8 < sizes[0])
-    return "truncated: compressed data at byte " + std::to_string(data_offset + 8)
-           + " needs " + std::to_string(sizes[0]) + " bytes, the file ends after "
-           + std::to_string(available - 8);
+    return { true,
+             "truncated: compressed data at byte " + std::to_string(data_offset + 8)
+                 + " needs " + std::to_string(sizes[0]) + " bytes, the file ends after "
+                 + std::to_string(available - 8) };
   if (sizes[1] != expected)
-    return "corrupt: byte " + std::to_string(data_offset + 4) + " says "
-           + std::to_string(sizes[1]) + " uncompressed bytes, the header needs "
-           + std::to_string(expected);
-  return "corrupt: the compressed data at byte " + std::to_string(data_offset + 8)
-         + " does not decompress to the " + std::to_string(expected)
-         + " bytes the header needs";
+    return { true,
+             "corrupt: byte " + std::to_string(data_offset + 4) + " says "
+                 + std::to_string(sizes[1]) + " uncompressed bytes, the header needs "
+                 + std::to_string(expected) };
+  return { false,
+           "corrupt: the compressed data at byte " + std::to_string(data_offset + 8)
+               + " does not decompress to the " + std::to_string(expected)
+               + " bytes the header needs" };
 }
 
 } // namespace
@@ -182,9 +208,16 @@ loadPcd(const std::string& path)
   Eigen::Quaternionf orientation;
   int version = 0, data_type = 0;
   unsigned int data_offset = 0;
-  if (reader.readHeader(
-          path, blob, origin, orientation, version, data_type, data_offset)
-      < 0)
+  int header_status = -1;
+  try {
+    header_status = reader.readHeader(
+        path, blob, origin, orientation, version, data_type, data_offset);
+  } catch (const std::bad_alloc&) { // PCL sizes the data buffer from the header
+    fail(path,
+         "the header claims " + headerWord(path, "POINTS")
+             + " points, more than memory can hold (a corrupt header)");
+  }
+  if (header_status < 0)
     fail(path,
          "PCL's PCD reader rejects the header (FIELDS, SIZE, TYPE and COUNT need one "
          "entry per field, WIDTH x HEIGHT must equal POINTS)");
@@ -205,8 +238,16 @@ loadPcd(const std::string& path)
   if (data_type == 0)
     checkAsciiData(path, data_offset, points, values_per_point);
   const std::uint64_t expected = static_cast<std::uint64_t>(blob.point_step) * points;
+  // Sizes first: PCL would allocate the data section the header claims (a header
+  // claiming 4e9 points is std::bad_alloc) before finding the file too short.
+  if (data_type != 0) {
+    const DataSectionCheck check
+        = checkDataSection(path, data_type, data_offset, expected, points);
+    if (check.definite)
+      fail(path, check.text);
+  }
   if (reader.read(path, blob) < 0)
-    fail(path, describeDecodeFailure(path, data_type, data_offset, expected, points));
+    fail(path, checkDataSection(path, data_type, data_offset, expected, points).text);
 
   const pcl::PCLPointField* fx = nullptr;
   const pcl::PCLPointField* fy = nullptr;
