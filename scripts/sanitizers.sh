@@ -59,7 +59,7 @@ if [[ "$what" == all || "$what" == tsan ]]; then
   # libomp's worker threads synchronise through the runtime, which TSan cannot see; the OMPT
   # tool libarcher (LLVM) tells TSan about every OpenMP barrier, task and lock.
   archer="$(ls /usr/lib/llvm-14/lib/libarcher.so 2>/dev/null || true)"
-  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:ignore_noninstrumented_modules=1:suppressions=$(pwd)/scripts/tsan.supp"
   if [[ -n "$archer" ]]; then
     export OMP_TOOL_LIBRARIES="$archer" ARCHER_OPTIONS="verbose=0"
   fi

@@ -56,9 +56,16 @@ exactParameters()
 std::string
 bytesOf(const pcl_wgicp::SimulatedFrame& frame)
 {
-  std::string bytes(reinterpret_cast<const char*>(frame.cloud->data()),
-                    frame.cloud->size() * sizeof(pcl::PointXYZI));
-  bytes.append(reinterpret_cast<const char*>(frame.labels.data()), frame.labels.size());
+  // The fields only: PCL's point padding is not part of the output (and its
+  // bytes differed between runs in the clang/ThreadSanitizer build).
+  std::string bytes;
+  bytes.reserve(frame.cloud->size() * 17);
+  for (std::size_t i = 0; i < frame.cloud->size(); ++i) {
+    const pcl::PointXYZI& p = (*frame.cloud)[i];
+    for (const float v : { p.x, p.y, p.z, p.intensity })
+      bytes.append(reinterpret_cast<const char*>(&v), sizeof v);
+    bytes.push_back(static_cast<char>(frame.labels[i]));
+  }
   return bytes;
 }
 
@@ -183,10 +190,11 @@ TEST(LidarSimulator, SameSeedSameBytesWhateverTheThreadCount)
   const LidarSimulator a(path, params), b(path, params);
   const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
-  const std::string one = bytesOf(a.simulateFrame(3));
+  const pcl_wgicp::SimulatedFrame frame_one = a.simulateFrame(3);
   omp_set_num_threads(std::max(2, threads));
-  const std::string many = bytesOf(b.simulateFrame(3));
+  const pcl_wgicp::SimulatedFrame frame_many = b.simulateFrame(3);
   omp_set_num_threads(threads);
+  const std::string one = bytesOf(frame_one), many = bytesOf(frame_many);
   EXPECT_GT(one.size(), 100000u);
   EXPECT_TRUE(one == many) << "frame 3 differs between 1 and several threads";
 
