@@ -8,6 +8,8 @@
  * (mean squared distance of corresponding points, m²), convergence and the time, and
  * writes the full-resolution source cloud moved into the target frame.
  */
+#include "cli_args.h"
+
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/io/sequence.h>
@@ -124,16 +126,16 @@ main(int argc, char** argv)
     double voxel = 0.1, max_corr = 5.0, rejection = 0.0;
     int max_iterations = 200, kd = 1, threads = 0;
     std::string guess_path, reference_path, model, out = "aligned.pcd";
-    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
-    pcl::console::parse_argument(argc, argv, "-max_corr", max_corr);
-    pcl::console::parse_argument(argc, argv, "-max_iterations", max_iterations);
-    pcl::console::parse_argument(argc, argv, "-guess", guess_path);
-    pcl::console::parse_argument(argc, argv, "-reference", reference_path);
-    pcl::console::parse_argument(argc, argv, "-model", model);
-    pcl::console::parse_argument(argc, argv, "-rejection", rejection);
-    pcl::console::parse_argument(argc, argv, "-kd", kd);
-    pcl::console::parse_argument(argc, argv, "-threads", threads);
-    pcl::console::parse_argument(argc, argv, "-out", out);
+    cli::parseArgument(argc, argv, "-voxel", voxel);
+    cli::parseArgument(argc, argv, "-max_corr", max_corr);
+    cli::parseArgument(argc, argv, "-max_iterations", max_iterations);
+    cli::parseArgument(argc, argv, "-guess", guess_path);
+    cli::parseArgument(argc, argv, "-reference", reference_path);
+    cli::parseArgument(argc, argv, "-model", model);
+    cli::parseArgument(argc, argv, "-rejection", rejection);
+    cli::parseArgument(argc, argv, "-kd", kd);
+    cli::parseArgument(argc, argv, "-threads", threads);
+    cli::parseArgument(argc, argv, "-out", out);
     if (!(voxel >= 0.0 && voxel <= 10.0))
       failWith("-voxel must be in [0, 10] m");
     if (!(max_corr > 0.0) || max_iterations < 1 || kd < 1 || kd > 32 || threads < 0)

@@ -14,6 +14,8 @@
  * and writes per_frame.csv, summary.csv, summary.md (tables and the targets) and
  * error_vs_rejection.svg. Every method sees the same downsampled scans and covariances.
  */
+#include "cli_args.h"
+
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
@@ -292,16 +294,16 @@ main(int argc, char** argv)
     std::string data = pcl_wgicp::train::defaultDataDirectory();
     double voxel = 0.5, tau = 0.5, max_corr = 1.5;
     int kd = 3, seeds = 3, threads = 0, sim_frames = 40;
-    pcl::console::parse_argument(argc, argv, "-out", out);
-    pcl::console::parse_argument(argc, argv, "-model", model_name);
-    pcl::console::parse_argument(argc, argv, "-data", data);
-    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
-    pcl::console::parse_argument(argc, argv, "-kd", kd);
-    pcl::console::parse_argument(argc, argv, "-tau", tau);
-    pcl::console::parse_argument(argc, argv, "-max_corr", max_corr);
-    pcl::console::parse_argument(argc, argv, "-seeds", seeds);
-    pcl::console::parse_argument(argc, argv, "-sim_frames", sim_frames);
-    pcl::console::parse_argument(argc, argv, "-threads", threads);
+    cli::parseArgument(argc, argv, "-out", out);
+    cli::parseArgument(argc, argv, "-model", model_name);
+    cli::parseArgument(argc, argv, "-data", data);
+    cli::parseArgument(argc, argv, "-voxel", voxel);
+    cli::parseArgument(argc, argv, "-kd", kd);
+    cli::parseArgument(argc, argv, "-tau", tau);
+    cli::parseArgument(argc, argv, "-max_corr", max_corr);
+    cli::parseArgument(argc, argv, "-seeds", seeds);
+    cli::parseArgument(argc, argv, "-sim_frames", sim_frames);
+    cli::parseArgument(argc, argv, "-threads", threads);
     if (out.empty())
       failWith("-out <folder> is required (-h for help)");
     if (!(voxel >= 0.05 && voxel <= 5.0))

@@ -19,6 +19,8 @@
  * (trajectory.png): the trajectories from above and, with reference poses, the
  * translational error of every frame against the distance travelled.
  */
+#include "cli_args.h"
+
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/io/odometry_csv.h>
@@ -245,15 +247,15 @@ main(int argc, char** argv)
     double voxel = 0.5, rejection = 0.0, max_corr = 1.5;
     int kd = 1, threads = 0, max_frames = 0;
     std::string model, poses_path, out;
-    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
-    pcl::console::parse_argument(argc, argv, "-rejection", rejection);
-    pcl::console::parse_argument(argc, argv, "-max_corr", max_corr);
-    pcl::console::parse_argument(argc, argv, "-kd", kd);
-    pcl::console::parse_argument(argc, argv, "-threads", threads);
-    pcl::console::parse_argument(argc, argv, "-max_frames", max_frames);
-    pcl::console::parse_argument(argc, argv, "-model", model);
-    pcl::console::parse_argument(argc, argv, "-poses", poses_path);
-    pcl::console::parse_argument(argc, argv, "-out", out);
+    cli::parseArgument(argc, argv, "-voxel", voxel);
+    cli::parseArgument(argc, argv, "-rejection", rejection);
+    cli::parseArgument(argc, argv, "-max_corr", max_corr);
+    cli::parseArgument(argc, argv, "-kd", kd);
+    cli::parseArgument(argc, argv, "-threads", threads);
+    cli::parseArgument(argc, argv, "-max_frames", max_frames);
+    cli::parseArgument(argc, argv, "-model", model);
+    cli::parseArgument(argc, argv, "-poses", poses_path);
+    cli::parseArgument(argc, argv, "-out", out);
     const bool compare = pcl::console::find_switch(argc, argv, "-compare");
     if (!(voxel > 0.0 && voxel <= 10.0))
       failWith("-voxel must be in (0, 10] m");

@@ -8,6 +8,8 @@
  * sim00/poses.txt (pose of frame i in frame 0's lidar coordinates, exact),
  * sim00/times.txt.
  */
+#include "cli_args.h"
+
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/sim/lidar_simulator.h>
 
@@ -95,21 +97,19 @@ main(int argc, char** argv)
     std::string out, trajectory, calib;
     int frames = 100, start = 0, seed = 1, threads = 0;
     pcl_wgicp::LidarSimulatorParameters params;
-    if (pcl::console::parse_argument(argc, argv, "-out", out) < 0 || out.empty())
+    if (cli::parseArgument(argc, argv, "-out", out) < 0 || out.empty())
       failWith("-out <folder> is required (see -h)");
-    pcl::console::parse_argument(argc, argv, "-frames", frames);
-    pcl::console::parse_argument(argc, argv, "-trajectory", trajectory);
-    pcl::console::parse_argument(argc, argv, "-calib", calib);
-    pcl::console::parse_argument(argc, argv, "-start", start);
-    pcl::console::parse_argument(argc, argv, "-seed", seed);
-    pcl::console::parse_argument(argc, argv, "-threads", threads);
-    pcl::console::parse_argument(
-        argc, argv, "-azimuth_step", params.lidar.azimuth_step_deg);
-    pcl::console::parse_argument(argc, argv, "-max_range", params.lidar.max_range);
-    pcl::console::parse_argument(argc, argv, "-noise", params.lidar.range_noise_stddev);
-    pcl::console::parse_argument(
-        argc, argv, "-dropout", params.lidar.dropout_probability);
-    pcl::console::parse_argument(argc, argv, "-slope", params.scene.ground_slope);
+    cli::parseArgument(argc, argv, "-frames", frames);
+    cli::parseArgument(argc, argv, "-trajectory", trajectory);
+    cli::parseArgument(argc, argv, "-calib", calib);
+    cli::parseArgument(argc, argv, "-start", start);
+    cli::parseArgument(argc, argv, "-seed", seed);
+    cli::parseArgument(argc, argv, "-threads", threads);
+    cli::parseArgument(argc, argv, "-azimuth_step", params.lidar.azimuth_step_deg);
+    cli::parseArgument(argc, argv, "-max_range", params.lidar.max_range);
+    cli::parseArgument(argc, argv, "-noise", params.lidar.range_noise_stddev);
+    cli::parseArgument(argc, argv, "-dropout", params.lidar.dropout_probability);
+    cli::parseArgument(argc, argv, "-slope", params.scene.ground_slope);
     params.scene.dynamic_objects = !pcl::console::find_switch(argc, argv, "-static");
     params.scene.vegetation = !pcl::console::find_switch(argc, argv, "-no_trees");
     params.seed = static_cast<std::uint64_t>(seed);

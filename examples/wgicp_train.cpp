@@ -12,6 +12,8 @@
  * reports on them (docs/RESULTS.md). Without the data folder the training uses
  * simulated drives on the built-in path only.
  */
+#include "cli_args.h"
+
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/weight_network.h>
@@ -112,34 +114,31 @@ main(int argc, char** argv)
     options.patience = 8;
     options.decay_patience = 3;
     options.batch_size = 8;
-    pcl::console::parse_argument(argc, argv, "-out", out);
-    pcl::console::parse_argument(argc, argv, "-log", log);
-    const bool data_given
-        = pcl::console::parse_argument(argc, argv, "-data", data) >= 0;
-    pcl::console::parse_argument(argc, argv, "-sim_train", sim_train);
-    pcl::console::parse_argument(argc, argv, "-real_repeat", real_repeat);
-    pcl::console::parse_argument(argc, argv, "-sim_frames", sim_frames);
-    pcl::console::parse_argument(
-        argc, argv, "-azimuth_step", sim.lidar.azimuth_step_deg);
-    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
-    pcl::console::parse_argument(argc, argv, "-epochs", options.epochs);
-    pcl::console::parse_argument(argc, argv, "-pairs", options.pairs_per_epoch);
-    pcl::console::parse_argument(argc, argv, "-batch", options.batch_size);
-    pcl::console::parse_argument(argc, argv, "-lr", options.learning_rate);
-    pcl::console::parse_argument(argc, argv, "-patience", options.patience);
-    pcl::console::parse_argument(argc, argv, "-decay", options.decay_patience);
-    pcl::console::parse_argument(argc, argv, "-minutes", minutes);
-    pcl::console::parse_argument(argc, argv, "-kd", options.soft_correspondences);
+    cli::parseArgument(argc, argv, "-out", out);
+    cli::parseArgument(argc, argv, "-log", log);
+    const bool data_given = cli::parseArgument(argc, argv, "-data", data) >= 0;
+    cli::parseArgument(argc, argv, "-sim_train", sim_train);
+    cli::parseArgument(argc, argv, "-real_repeat", real_repeat);
+    cli::parseArgument(argc, argv, "-sim_frames", sim_frames);
+    cli::parseArgument(argc, argv, "-azimuth_step", sim.lidar.azimuth_step_deg);
+    cli::parseArgument(argc, argv, "-voxel", voxel);
+    cli::parseArgument(argc, argv, "-epochs", options.epochs);
+    cli::parseArgument(argc, argv, "-pairs", options.pairs_per_epoch);
+    cli::parseArgument(argc, argv, "-batch", options.batch_size);
+    cli::parseArgument(argc, argv, "-lr", options.learning_rate);
+    cli::parseArgument(argc, argv, "-patience", options.patience);
+    cli::parseArgument(argc, argv, "-decay", options.decay_patience);
+    cli::parseArgument(argc, argv, "-minutes", minutes);
+    cli::parseArgument(argc, argv, "-kd", options.soft_correspondences);
     options.rejection_ratios = { 0.0 };
     std::vector<double> ratios;
     if (pcl::console::parse_x_arguments(argc, argv, "-ratios", ratios) > 0)
       options.rejection_ratios = ratios;
-    pcl::console::parse_argument(argc, argv, "-tau", options.soft_scale);
-    pcl::console::parse_argument(
-        argc, argv, "-max_corr", options.max_correspondence_distance);
-    pcl::console::parse_argument(argc, argv, "-seed", seed);
-    pcl::console::parse_argument(argc, argv, "-init_seed", init_seed);
-    pcl::console::parse_argument(argc, argv, "-threads", threads);
+    cli::parseArgument(argc, argv, "-tau", options.soft_scale);
+    cli::parseArgument(argc, argv, "-max_corr", options.max_correspondence_distance);
+    cli::parseArgument(argc, argv, "-seed", seed);
+    cli::parseArgument(argc, argv, "-init_seed", init_seed);
+    cli::parseArgument(argc, argv, "-threads", threads);
     options.augment = !pcl::console::find_switch(argc, argv, "-no_augment");
     const bool use_real = !pcl::console::find_switch(argc, argv, "-no_real");
     if (out.empty())

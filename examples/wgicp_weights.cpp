@@ -17,6 +17,8 @@
  * drawn in increasing weight so high weights lie on top, and a numbered colour bar.
  * Points whose weight is not finite are left out of the picture.
  */
+#include "cli_args.h"
+
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/covariance.h>
@@ -175,17 +177,17 @@ main(int argc, char** argv)
   }
   try {
     std::string model, out = "weights.pcd", picture = "weights.png";
-    pcl::console::parse_argument(argc, argv, "-plot", picture);
+    cli::parseArgument(argc, argv, "-plot", picture);
     double voxel = 0.0;
     int k = 20, threads = 0;
     const bool use_model = pcl::console::find_argument(argc, argv, "-model") >= 0;
     const bool geometric = pcl::console::find_switch(argc, argv, "-geometric");
-    pcl::console::parse_argument(argc, argv, "-model", model);
-    pcl::console::parse_argument(argc, argv, "-voxel", voxel);
-    pcl::console::parse_argument(argc, argv, "-k", k);
-    pcl::console::parse_argument(argc, argv, "-threads", threads);
-    pcl::console::parse_argument(argc, argv, "-out", out);
-    pcl::console::parse_argument(argc, argv, "-png", picture);
+    cli::parseArgument(argc, argv, "-model", model);
+    cli::parseArgument(argc, argv, "-voxel", voxel);
+    cli::parseArgument(argc, argv, "-k", k);
+    cli::parseArgument(argc, argv, "-threads", threads);
+    cli::parseArgument(argc, argv, "-out", out);
+    cli::parseArgument(argc, argv, "-png", picture);
     if (use_model == geometric)
       failWith("give exactly one of -model <file> and -geometric (see -h)");
     if (use_model && (model.empty() || model[0] == '-'))
