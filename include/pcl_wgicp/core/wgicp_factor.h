@@ -14,6 +14,9 @@
  * T <- Exp(xi) T, xi = (omega, v), for which d(d_ij)/d(xi) = J_i = [[p_i]x, -I].
  * evaluate(T) re-evaluates E at a trial pose with the cached neighbours,
  * omega and M, which is what the Levenberg-Marquardt trial steps need.
+ * After freezeNeighbours(), linearize(T) keeps the neighbour sets instead of
+ * searching (the solver's answer to cycling correspondences, core/lm_solver.h).
+ * The bodies are in src/core/wgicp_factor.cpp.
  */
 #pragma once
 
