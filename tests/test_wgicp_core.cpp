@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <random>
+#include <utility>
 
 using namespace pcl_wgicp::core;
 
@@ -68,12 +69,15 @@ struct Problem {
   }
 };
 
-/** Source = target seen from T_true^-1, different samples of the same planes. */
+/** Source = `world` seen from T_true^-1 (another sample of the target's
+ * surfaces), with covariances, unit weights and every source point active. */
 void
-makeProblem(Problem& p, const Eigen::Matrix4d& T_true)
+makeProblem(Problem& p,
+            const Eigen::Matrix4d& T_true,
+            KdTree::Points target,
+            const KdTree::Points& world)
 {
-  p.target = randomPlanes(1, 1500);
-  const KdTree::Points world = randomPlanes(2, 1500);
+  p.target = std::move(target);
   const Eigen::Matrix4d inv = T_true.inverse();
   for (const auto& q : world)
     p.source.push_back(
@@ -192,7 +196,10 @@ TEST(WGICPCore, FactorGradientAndHessianMatchFiniteDifferences)
 {
   for (int kd : { 1, 4 }) {
     Problem p;
-    makeProblem(p, pose(0.05, 0.01, -0.02, Eigen::Vector3d(0.2, -0.1, 0.05)));
+    makeProblem(p,
+                pose(0.05, 0.01, -0.02, Eigen::Vector3d(0.2, -0.1, 0.05)),
+                randomPlanes(1, 1500),
+                randomPlanes(2, 1500));
     FactorSettings settings;
     settings.num_neighbours = kd;
     settings.threads = 2;
@@ -240,7 +247,7 @@ TEST(WGICPCore, LevenbergMarquardtRecoversAKnownTransform)
   const Eigen::Matrix4d T_true
       = pose(0.08, -0.02, 0.03, Eigen::Vector3d(0.4, -0.3, 0.1));
   Problem p;
-  makeProblem(p, T_true);
+  makeProblem(p, T_true, randomPlanes(1, 1500), randomPlanes(2, 1500));
   WgicpFactor factor(p.input(), kdTreeSearch(p.target_tree), FactorSettings());
   LmSettings lm;
   lm.rotation_epsilon = 1e-7;
@@ -302,22 +309,9 @@ TEST(WGICPCore, CyclingCorrespondencesAreFrozenAndConverge)
   xi << 0.03 * m(rng), 0.03 * m(rng), 0.08 * m(rng), 0.4 * m(rng), 0.4 * m(rng),
       0.05 * m(rng);
   const Eigen::Matrix4d T_true = leftPerturb(xi, Eigen::Matrix4d::Identity());
-  const Eigen::Matrix4d inv = T_true.inverse();
   Problem p;
-  p.target = groundWallsSlant(2 * seed, 400);
-  for (const auto& q : groundWallsSlant(2 * seed + 1, 300))
-    p.source.push_back(
-        (inv.topLeftCorner<3, 3>() * q.cast<double>() + inv.topRightCorner<3, 1>())
-            .cast<float>());
-  KdTree source_tree;
-  source_tree.build(p.source);
-  p.target_tree.build(p.target);
-  ASSERT_TRUE(computeCovariances(source_tree, p.source, 20, 1e-3, 1, p.source_cov));
-  ASSERT_TRUE(computeCovariances(p.target_tree, p.target, 20, 1e-3, 1, p.target_cov));
-  p.source_w.assign(p.source.size(), 1.0);
-  p.target_w.assign(p.target.size(), 1.0);
-  for (std::size_t i = 0; i < p.source.size(); ++i)
-    p.active.push_back(static_cast<int>(i));
+  makeProblem(
+      p, T_true, groundWallsSlant(2 * seed, 400), groundWallsSlant(2 * seed + 1, 300));
   FactorSettings fs;
   fs.num_neighbours = 1;
   fs.max_sq_distance = 4.0; // 2 m
