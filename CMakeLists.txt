@@ -31,7 +31,10 @@ include(CMakePackageConfigHelpers)
 
 find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search registration io features filters)
 find_package(Eigen3 REQUIRED NO_MODULE)
+# OpenMP gives the default thread count (OMP_NUM_THREADS, omp_set_num_threads); the library's
+# parallel loops run on oneTBB (common/parallel.h), which stays private to the library.
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(TBB REQUIRED)
 # Cairo draws the pictures (PNG, SVG, PDF); it stays private to the library.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
@@ -60,9 +63,13 @@ target_include_directories(pcl_wgicp PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(pcl_wgicp SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(pcl_wgicp PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX
-                      PRIVATE PkgConfig::CAIRO ${CMAKE_DL_LIBS} $<BUILD_INTERFACE:pcl_wgicp_warnings>)
+                      PRIVATE TBB::tbb PkgConfig::CAIRO ${CMAKE_DL_LIBS}
+                              $<BUILD_INTERFACE:pcl_wgicp_warnings>)
 target_compile_definitions(pcl_wgicp PUBLIC ${PCL_DEFINITIONS}
-  PRIVATE PCL_WGICP_MODEL_INSTALL_DIR="${PCL_WGICP_MODEL_INSTALL_DIR}"
+  # The library's loops are its parallel unit: Eigen's own OpenMP products inside them
+  # would open nested teams.
+  PRIVATE EIGEN_DONT_PARALLELIZE
+          PCL_WGICP_MODEL_INSTALL_DIR="${PCL_WGICP_MODEL_INSTALL_DIR}"
           PCL_WGICP_LIB_TO_MODEL_DIR="${PCL_WGICP_LIB_TO_MODEL_DIR}"
           PCL_WGICP_MODEL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 target_compile_features(pcl_wgicp PUBLIC cxx_std_17)

@@ -1,5 +1,8 @@
-// The small shared helpers: thread count, angle conversion, voxel downsampling.
+// The small shared helpers: thread count, parallel loop, spare buffers, angle
+// conversion, voxel downsampling.
 #include <pcl_wgicp/common/console_level.h>
+#include <pcl_wgicp/common/parallel.h>
+#include <pcl_wgicp/common/spare_buffers.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/angles.h>
@@ -8,8 +11,11 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <thread>
+#include <vector>
 
 using namespace pcl_wgicp;
 
@@ -19,6 +25,83 @@ TEST(Common, ThreadCountKeepsPositiveRequests)
   EXPECT_EQ(common::resolveThreadCount(1), 1);
   EXPECT_GE(common::resolveThreadCount(0), 1);
   EXPECT_EQ(common::resolveThreadCount(-2), common::resolveThreadCount(0));
+}
+
+TEST(Common, ParallelForRunsEveryTaskOnce)
+{
+  for (const int threads : { 1, 2, 4 }) {
+    for (const int tasks : { 0, 1, 7, 1000 }) {
+      std::vector<std::atomic<int>> calls(static_cast<std::size_t>(tasks));
+      common::parallelFor(tasks, threads, [&](int t) { ++calls[t]; });
+      for (int t = 0; t < tasks; ++t)
+        ASSERT_EQ(calls[t].load(), 1) << threads << " threads, task " << t;
+    }
+  }
+  // One thread: in order, on the calling thread.
+  std::vector<int> order;
+  const auto caller = std::this_thread::get_id();
+  bool same_thread = true;
+  common::parallelFor(5, 1, [&](int t) {
+    order.push_back(t);
+    same_thread = same_thread && std::this_thread::get_id() == caller;
+  });
+  EXPECT_EQ(order, (std::vector<int>{ 0, 1, 2, 3, 4 }));
+  EXPECT_TRUE(same_thread);
+}
+
+TEST(Common, ParallelForNestsAndServesConcurrentCallers)
+{
+  // Nested loops and loops started from several user threads at once all finish with
+  // every task done (no arena slot is waited for forever).
+  std::atomic<long> sum{ 0 };
+  const auto work = [&] {
+    common::parallelFor(8, 2, [&](int i) {
+      common::parallelFor(100, 2, [&](int j) { sum += i * 100 + j; });
+    });
+  };
+  std::vector<std::thread> users;
+  for (int u = 0; u < 3; ++u)
+    users.emplace_back(work);
+  work();
+  for (auto& u : users)
+    u.join();
+  const long once = 799L * 800L / 2L; // sum of 0..799
+  EXPECT_EQ(sum.load(), 4 * once);
+}
+
+TEST(Common, SpareBuffersKeepCapacity)
+{
+  using Store = common::SpareBuffers<std::vector<double>>;
+  while (Store::take(0).capacity() > 0) {
+  } // empty this thread's store
+  std::vector<double> v(1000, 1.0);
+  const double* data = v.data();
+  Store::keep(std::move(v));
+  std::vector<double> w = Store::take(500); // room enough: the same storage
+  EXPECT_EQ(w.data(), data);
+  EXPECT_TRUE(w.empty());
+  EXPECT_GE(w.capacity(), 1000u);
+  EXPECT_EQ(Store::take(10).capacity(), 0u); // nothing left
+
+  // At most kSlots are kept, the largest ones.
+  for (std::size_t i = 1; i <= Store::kSlots + 2; ++i)
+    Store::keep(std::vector<double>(100 * i));
+  std::size_t kept = 0, smallest = 1u << 30;
+  for (std::vector<double> c = Store::take(0); c.capacity() > 0; c = Store::take(0)) {
+    ++kept;
+    smallest = std::min(smallest, c.capacity());
+  }
+  EXPECT_EQ(kept, Store::kSlots);
+  EXPECT_EQ(smallest, 300u);
+
+  // A shared buffer comes back to the store when its last owner lets go.
+  const double* shared_data = nullptr;
+  {
+    auto shared = Store::makeShared(64);
+    shared->assign(64, 2.0);
+    shared_data = shared->data();
+  }
+  EXPECT_EQ(Store::take(64).data(), shared_data);
 }
 
 TEST(Common, AnglesRoundTrip)

@@ -295,6 +295,33 @@ TEST(PointWeightEstimation, IdenticalForOneAndTwoThreads)
   }
 }
 
+TEST(PointWeightEstimation, FreshEstimatorsTakeOverBuffersAndAgree)
+{
+  // Estimators built in a loop reuse a destroyed one's buffers (core/estimator_buffers.h);
+  // the weights and covariances must be exactly those of one reused estimator, also
+  // when the clouds shrink and grow.
+  PointWeightEstimation<pcl::PointXYZ> reused;
+  reused.setModel(makeModel(false));
+  for (const int n : { 4000, 1500, 6000 }) {
+    const auto cloud = makeScene<pcl::PointXYZ>(n, 30 + n);
+    pcl::PointCloud<PointWeight> expected, got;
+    reused.setInputCloud(cloud);
+    reused.compute(expected);
+    PointWeightEstimation<pcl::PointXYZ>::MatricesVectorConstPtr covariances;
+    {
+      PointWeightEstimation<pcl::PointXYZ> fresh;
+      fresh.setModel(makeModel(false));
+      fresh.setInputCloud(cloud);
+      fresh.compute(got);
+      covariances = fresh.getCovariances(); // outlives the estimator
+    }
+    ASSERT_EQ(expected.size(), got.size());
+    for (std::size_t i = 0; i < got.size(); ++i)
+      ASSERT_EQ(expected[i].weight, got[i].weight) << n << " " << i;
+    ASSERT_EQ(*covariances, *reused.getCovariances());
+  }
+}
+
 TEST(PointWeightEstimation, IntensityModelAndOutputTypes)
 {
   const auto cloud = makeScene<pcl::PointXYZI>(2000, 6);

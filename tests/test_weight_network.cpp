@@ -411,6 +411,40 @@ TEST(WeightNetwork, IdenticalForOneAndTwoThreadsAndAcrossRuns)
   EXPECT_EQ(small, small_ref);
 }
 
+TEST(WeightNetwork, AdoptedBuffersGiveTheSameResults)
+{
+  Problem p = makeProblem(NetworkArchitecture(), 3000, 16);
+  const Eigen::MatrixXf x = p.inputs.cast<float>();
+  const Eigen::VectorXf c = p.dL_dw.cast<float>();
+  WeightNetwork<float> reference = p.net.cast<float>();
+  Eigen::VectorXf w_ref, g_ref;
+  reference.forward(x, w_ref);
+  reference.backward(c, g_ref);
+
+  // The donor ran a larger cloud with other parameters; the taker gets its buffers.
+  WeightNetwork<float> donor = makeProblem(NetworkArchitecture(), 5000, 17).net.cast<float>();
+  Eigen::VectorXf w_donor;
+  donor.forward(makeProblem(NetworkArchitecture(), 5000, 17).inputs.cast<float>(), w_donor);
+  WeightNetwork<float> taker = p.net.cast<float>();
+  taker.adoptBuffers(donor);
+  Eigen::VectorXf w, g;
+  EXPECT_THROW(donor.backward(w_donor, g), std::logic_error); // its forward pass is gone
+  taker.forward(x, w);
+  taker.backward(c, g);
+  EXPECT_EQ(w, w_ref);
+  EXPECT_EQ(g, g_ref);
+
+  // Another architecture: nothing is taken, results unchanged.
+  NetworkArchitecture other;
+  other.point_layers = { 16, 64 };
+  WeightNetwork<float> stranger = makeProblem(other, 4000, 18).net.cast<float>();
+  Eigen::VectorXf w_stranger;
+  stranger.forward(makeProblem(other, 4000, 18).inputs.cast<float>(), w_stranger);
+  taker.adoptBuffers(stranger);
+  taker.forward(x, w);
+  EXPECT_EQ(w, w_ref);
+}
+
 TEST(WeightNetwork, RejectsBadInputs)
 {
   WeightNetwork<double> net;

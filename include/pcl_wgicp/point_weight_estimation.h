@@ -74,6 +74,16 @@ public:
    * defaults), one thread, no model yet. */
   PointWeightEstimation();
 
+  /** \brief Leaves the large working buffers to the next estimator created on this
+   * thread (core/estimator_buffers.h), so estimators built inside a loop cost what a
+   * reused one costs. */
+  ~PointWeightEstimation() override;
+
+  PointWeightEstimation(const PointWeightEstimation&) = default;
+  PointWeightEstimation(PointWeightEstimation&&) = default;
+  PointWeightEstimation& operator=(const PointWeightEstimation&) = default;
+  PointWeightEstimation& operator=(PointWeightEstimation&&) = default;
+
   /** \brief Use a model already in memory (validated; throws core::ModelError). */
   void setModel(const core::Model& model);
 
@@ -116,7 +126,7 @@ public:
     return epsilon_;
   }
 
-  /** \brief OpenMP threads for the neighbourhoods and the network; 0 = automatic
+  /** \brief Threads for the neighbourhoods and the network; 0 = automatic
    * (default 1). Results do not depend on it. */
   void setNumberOfThreads(unsigned int threads)
   {

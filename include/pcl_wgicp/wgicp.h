@@ -200,7 +200,7 @@ public:
     return core_.settings().tau;
   }
 
-  /** \brief OpenMP threads; 0 (default) uses all cores. Results are identical
+  /** \brief Threads; 0 (default) uses all cores. Results are identical
    * for any thread count. */
   inline void setNumberOfThreads(unsigned int nr_threads = 0)
   {

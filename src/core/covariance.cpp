@@ -2,9 +2,12 @@
 // per-point estimate (core/covariance.h).
 #include <pcl_wgicp/core/covariance.h>
 
+#include <pcl_wgicp/common/parallel.h>
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <vector>
 
 namespace pcl_wgicp
 {
@@ -25,6 +28,36 @@ decomposeCovariance(const Eigen::Matrix3d& covariance)
   return out;
 }
 
+namespace
+{
+
+/** Covariances (and eigen-decompositions) of the points [begin, end). */
+void
+covariancesOfRange(const KdTree& tree,
+                   const KdTree::Points& points,
+                   int k,
+                   double epsilon,
+                   int begin,
+                   int end,
+                   Matrix3dVector& covariances,
+                   std::vector<NeighbourhoodEigen>* eigen)
+{
+  std::vector<int> idx(k);
+  std::vector<float> d2(k);
+  for (int i = begin; i < end; ++i) {
+    if (!points[i].allFinite())
+      continue;
+    const int found = tree.knn(points[i], k, idx.data(), d2.data());
+    const NeighbourhoodEigen e
+        = decomposeCovariance(sampleCovariance(points, idx.data(), found));
+    covariances[i] = regularizedCovariance(e.normal, epsilon);
+    if (eigen)
+      (*eigen)[i] = e;
+  }
+}
+
+} // namespace
+
 bool
 computeCovariances(const KdTree& tree,
                    const KdTree::Points& points,
@@ -40,22 +73,17 @@ computeCovariances(const KdTree& tree,
   covariances.assign(points.size(), Eigen::Matrix3d::Identity());
   if (eigen)
     eigen->assign(points.size(), NeighbourhoodEigen());
-#pragma omp parallel num_threads(std::max(1, threads))
-  {
-    std::vector<int> idx(k);
-    std::vector<float> d2(k);
-#pragma omp for schedule(dynamic, 256)
-    for (int i = 0; i < n; ++i) {
-      if (!points[i].allFinite())
-        continue;
-      const int found = tree.knn(points[i], k, idx.data(), d2.data());
-      const NeighbourhoodEigen e
-          = decomposeCovariance(sampleCovariance(points, idx.data(), found));
-      covariances[i] = regularizedCovariance(e.normal, epsilon);
-      if (eigen)
-        (*eigen)[i] = e;
-    }
-  }
+  const int block = 128;
+  common::parallelFor((n + block - 1) / block, threads, [&](int b) {
+    covariancesOfRange(tree,
+                       points,
+                       k,
+                       epsilon,
+                       b * block,
+                       std::min(n, (b + 1) * block),
+                       covariances,
+                       eigen);
+  });
   return true;
 }
 

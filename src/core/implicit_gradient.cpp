@@ -2,6 +2,8 @@
 // and ImplicitPoseGradient, compiled once.
 #include <pcl_wgicp/core/implicit_gradient.h>
 
+#include <pcl_wgicp/common/parallel.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -333,19 +335,15 @@ ImplicitPoseGradient::forEachSource(F&& f) const
   const int n = static_cast<int>(in_.active_source->size());
   const int block = 256;
   const int num_blocks = (n + block - 1) / block;
-#pragma omp parallel num_threads(std::max(1, settings_.threads))
-  {
+  common::parallelFor(num_blocks, settings_.threads, [&](int b) {
     std::vector<detail::PairEval> ev(kd_);
     detail::SourceEval src;
-#pragma omp for schedule(static)
-    for (int b = 0; b < num_blocks; ++b) {
-      for (int s = b * block; s < std::min(n, (b + 1) * block); ++s) {
-        detail::evaluateSource(in_, pairs_, settings_, kd_, s, R, t, src, ev.data());
-        f(static_cast<const detail::SourceEval&>(src),
-          static_cast<const detail::PairEval*>(ev.data()));
-      }
+    for (int s = b * block; s < std::min(n, (b + 1) * block); ++s) {
+      detail::evaluateSource(in_, pairs_, settings_, kd_, s, R, t, src, ev.data());
+      f(static_cast<const detail::SourceEval&>(src),
+        static_cast<const detail::PairEval*>(ev.data()));
     }
-  }
+  });
 }
 
 Vector6d

@@ -1,9 +1,8 @@
+#include <pcl_wgicp/common/parallel.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/weight_network.h>
 
 #include "network_kernels.h"
-
-#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -181,6 +180,28 @@ WeightNetwork<Scalar>::reserve(Eigen::Index n)
 
 template <typename Scalar>
 void
+WeightNetwork<Scalar>::adoptBuffers(WeightNetwork& other)
+{
+  if (&other == this || !(other.architecture_ == architecture_)
+      || other.capacity_ <= capacity_)
+    return;
+  std::swap(capacity_, other.capacity_);
+  standardized_.swap(other.standardized_);
+  activations_.swap(other.activations_);
+  block_max_.swap(other.block_max_);
+  global_.swap(other.global_);
+  argmax_.swap(other.argmax_);
+  head_bias_.swap(other.head_bias_);
+  deltas_.swap(other.deltas_);
+  local_grad_.swap(other.local_grad_);
+  block_gradients_.swap(other.block_gradients_);
+  block_global_grad_.swap(other.block_global_grad_);
+  has_forward_ = other.has_forward_ = false;
+  n_ = other.n_ = 0;
+}
+
+template <typename Scalar>
+void
 WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& weights)
 {
   if (inputs.rows() != architecture_.input_dim)
@@ -204,11 +225,10 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
   const Scalar slope = static_cast<Scalar>(architecture_.leaky_slope);
   const Eigen::Index blocks = (n + kBlockSize - 1) / kBlockSize;
 
-#pragma omp parallel num_threads(resolvedThreads())
+  // Eigen's own OpenMP products are off in the library (EIGEN_DONT_PARALLELIZE): the
+  // blocks are the parallel unit.
+  const int threads = resolvedThreads();
   {
-    // Eigen would otherwise open a nested team inside a one-thread team.
-    omp_set_num_threads(1);
-
     const auto point_mlp = [&](Eigen::Index b) {
       const BlockRange r = blockRange(b, kBlockSize, n);
       auto z = standardized_.middleCols(r.start, r.size);
@@ -261,11 +281,9 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
       }
     };
 
-#pragma omp for schedule(dynamic, 1)
-    for (Eigen::Index b = 0; b < blocks; ++b)
-      point_mlp(b);
+    common::parallelFor(
+        static_cast<int>(blocks), threads, [&](int b) { point_mlp(b); });
 
-#pragma omp single
     {
       // Max is order-independent; ties go to the lowest point index: the first
       // block reaching the max, and in it the first point.
@@ -288,9 +306,7 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
       head_bias_ += layerBias(p);
     }
 
-#pragma omp for schedule(dynamic, 1)
-    for (Eigen::Index b = 0; b < blocks; ++b)
-      head(b);
+    common::parallelFor(static_cast<int>(blocks), threads, [&](int b) { head(b); });
   }
   weights = activations_[layers - 1].row(0).head(n).transpose();
 }

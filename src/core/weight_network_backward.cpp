@@ -1,10 +1,9 @@
 // WeightNetwork::backward: gradients through the last forward pass, block by block,
 // reduced in block order so the result does not depend on the thread count.
+#include <pcl_wgicp/common/parallel.h>
 #include <pcl_wgicp/core/weight_network.h>
 
 #include "network_kernels.h"
-
-#include <omp.h>
 
 #include <stdexcept>
 
@@ -65,9 +64,8 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
   for (int l = 0; l < layers; ++l)
     transposed_weights_[l] = layerWeights(l).transpose();
 
-#pragma omp parallel num_threads(resolvedThreads())
+  const int threads = resolvedThreads();
   {
-    omp_set_num_threads(1);
 
     const auto grad_w = [&](Eigen::Index b, int l) {
       return Eigen::Map<Matrix>(block_gradients_.col(b).data()
@@ -141,11 +139,9 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
       }
     };
 
-#pragma omp for schedule(dynamic, 1)
-    for (Eigen::Index b = 0; b < blocks; ++b)
-      head_backward(b);
+    common::parallelFor(
+        static_cast<int>(blocks), threads, [&](int b) { head_backward(b); });
 
-#pragma omp single
     {
       global_grad_ = block_global_grad_.col(0);
       for (Eigen::Index b = 1; b < blocks; ++b)
@@ -153,21 +149,19 @@ WeightNetwork<Scalar>::backward(const Eigen::Ref<const Vector>& dL_dw,
       nn::maxPoolBackward<Scalar>(argmax_, global_grad_, local_grad_.leftCols(n));
     }
 
-#pragma omp for schedule(dynamic, 1)
-    for (Eigen::Index b = 0; b < blocks; ++b)
-      point_backward(b);
+    common::parallelFor(
+        static_cast<int>(blocks), threads, [&](int b) { point_backward(b); });
 
     // Sum the block slots in block order: the same sums for any thread count.
     constexpr Eigen::Index kRows = 512;
     const Eigen::Index chunks = (num_params + kRows - 1) / kRows;
-#pragma omp for schedule(dynamic, 1)
-    for (Eigen::Index k = 0; k < chunks; ++k) {
+    common::parallelFor(static_cast<int>(chunks), threads, [&](int k) {
       const BlockRange r = blockRange(k, kRows, num_params);
       auto out = dL_dparams.segment(r.start, r.size);
       out = block_gradients_.col(0).segment(r.start, r.size);
       for (Eigen::Index b = 1; b < blocks; ++b)
         out += block_gradients_.col(b).segment(r.start, r.size);
-    }
+    });
   }
 }
 

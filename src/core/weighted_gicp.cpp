@@ -2,6 +2,7 @@
 // solve, the final Hessian and the implicit gradient, compiled once.
 #include <pcl_wgicp/core/weighted_gicp.h>
 
+#include <pcl_wgicp/common/spare_buffers.h>
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/implicit_gradient.h>
 #include <pcl_wgicp/core/se3.h>
@@ -108,7 +109,7 @@ WeightedGicp::prepareTarget(std::string& error)
     if (!t.checkCovariances("target", error))
       return false;
   } else {
-    t.covariances = std::make_shared<Matrix3dVector>();
+    t.covariances = common::SpareBuffers<Matrix3dVector>::makeShared(t.points.size());
     const bool ok = external_.target_covariances
                         ? external_.target_covariances(*t.covariances)
                         : computeCovariances(*t.tree,
@@ -169,7 +170,7 @@ WeightedGicp::prepareSource(const std::vector<int>& source_indices, std::string&
     if (!s.checkCovariances("source", error))
       return false;
   } else {
-    s.covariances = std::make_shared<Matrix3dVector>();
+    s.covariances = common::SpareBuffers<Matrix3dVector>::makeShared(s.points.size());
     const bool ok = external_.source_covariances
                         ? external_.source_covariances(*s.covariances)
                         : computeCovariances(s.ensureTree(),

@@ -2,6 +2,7 @@
 // system and the cost (core/wgicp_factor.h).
 #include <pcl_wgicp/core/wgicp_factor.h>
 
+#include <pcl_wgicp/common/spare_buffers.h>
 #include <pcl_wgicp/core/parallel_reduce.h>
 #include <pcl_wgicp/core/se3.h>
 
@@ -38,8 +39,14 @@ WgicpFactor::WgicpFactor(const FactorInput& input,
     : in_(input), search_(std::move(search)), settings_(settings)
 {
   kd_ = std::max(1, settings_.num_neighbours);
-  pairs_.assign(in_.active_source->size() * static_cast<std::size_t>(kd_),
-                FactorPair());
+  const std::size_t slots = in_.active_source->size() * static_cast<std::size_t>(kd_);
+  pairs_ = common::SpareBuffers<std::vector<FactorPair>>::take(slots);
+  pairs_.assign(slots, FactorPair());
+}
+
+WgicpFactor::~WgicpFactor()
+{
+  common::SpareBuffers<std::vector<FactorPair>>::keep(std::move(pairs_));
 }
 
 LinearSystem

@@ -1,5 +1,8 @@
 #include <pcl_wgicp/sim/ray_caster.h>
 
+#include <pcl_wgicp/common/parallel.h>
+#include <pcl_wgicp/common/threads.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -103,8 +106,9 @@ RayCaster::scan(const Eigen::Matrix4d& pose,
   std::vector<std::vector<std::uint8_t>> beam_labels(num_beams);
   const std::uint64_t frame_key = mix(mix(seed) ^ (0xF00Dull + frame));
 
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int beam = 0; beam < num_beams; ++beam) {
+  // Beams in parallel; every ray draws its own random numbers, so the scan does not
+  // depend on the thread count.
+  common::parallelFor(num_beams, common::resolveThreadCount(0), [&](int beam) {
     const double el = elevations_[beam];
     const double ce = std::cos(el), se = std::sin(el);
     for (int col = 0; col < num_columns; ++col) {
@@ -154,7 +158,7 @@ RayCaster::scan(const Eigen::Matrix4d& pose,
       beam_points[beam].push_back(p);
       beam_labels[beam].push_back(hit.dynamic ? 1 : 0);
     }
-  }
+  });
 
   SimulatedFrame out;
   out.cloud.reset(new pcl::PointCloud<pcl::PointXYZI>);

@@ -62,7 +62,7 @@ sampleCovariance(const PointArray& points, const int* indices, int count)
  *            a default NeighbourhoodEigen; they are never used)
  * \param[in] k neighbourhood size, the point itself included (PCL default 20)
  * \param[in] epsilon the smallest regularised eigenvalue (PCL default 1e-3)
- * \param[in] threads OpenMP threads (results do not depend on it)
+ * \param[in] threads threads (results do not depend on it)
  * \param[out] covariances one per point, indexed like points
  * \param[out] eigen optional: the raw neighbourhood eigen-decomposition per point
  * \return false if the tree holds fewer than k points

@@ -1,10 +1,12 @@
 /**
  * Deterministic parallel reduction: the range is cut into fixed-size blocks,
- * each block is accumulated on its own (in parallel, OpenMP), and the block
- * results are summed in block order. The result is therefore bit-identical
- * for any number of threads.
+ * each block is accumulated on its own (in parallel, common::parallelFor), and the
+ * block results are summed in block order. The result is therefore bit-identical for
+ * any number of threads.
  */
 #pragma once
+
+#include <pcl_wgicp/common/parallel.h>
 
 #include <algorithm>
 #include <vector>
@@ -16,7 +18,7 @@ namespace core
 
 /** \brief Sum over [0, n) of per-block partial results.
  * \param[in] n range size
- * \param[in] threads OpenMP threads (>= 1)
+ * \param[in] threads threads (>= 1)
  * \param[in] zero the neutral accumulator
  * \param[in] accumulate callable (begin, end, Acc&) adding the block's terms
  * \param[in] block block size; results depend on it, never on threads
@@ -28,9 +30,9 @@ deterministicReduce(
 {
   const int num_blocks = (n + block - 1) / block;
   std::vector<Acc> partial(static_cast<std::size_t>(num_blocks), zero);
-#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static)
-  for (int b = 0; b < num_blocks; ++b)
+  common::parallelFor(num_blocks, threads, [&](int b) {
     accumulate(b * block, std::min(n, (b + 1) * block), partial[b]);
+  });
   Acc total = zero;
   for (const Acc& p : partial)
     total += p;

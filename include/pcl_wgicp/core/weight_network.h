@@ -8,9 +8,9 @@
  *
  * Everything is stored points-in-columns (a D x N input, one column per point), so
  * each layer is one GEMM over a block of columns. Points are processed in fixed
- * blocks of kBlockSize columns; OpenMP distributes the blocks over threads. Every
- * block writes its own slot of the parameter gradient and the slots are summed in
- * block order, so the results are bit-identical for any number of threads.
+ * blocks of kBlockSize columns; common::parallelFor distributes the blocks over
+ * threads. Every block writes its own slot of the parameter gradient and the slots are
+ * summed in block order, so the results are bit-identical for any number of threads.
  *
  * All buffers live in the network and grow only when a larger cloud arrives: in
  * steady state forward() and backward() allocate nothing (the GEMMs' packing
@@ -124,7 +124,7 @@ public:
     return input_std_;
   }
 
-  /** \brief OpenMP threads for forward/backward; 0 = omp_get_max_threads() (default 1).
+  /** \brief Threads for forward/backward; 0 = omp_get_max_threads() (default 1).
    * Results do not depend on it. */
   void setNumberOfThreads(int threads)
   {
@@ -164,6 +164,13 @@ public:
     out.setNumberOfThreads(threads_);
     return out;
   }
+
+  /** \brief Take over the forward-pass buffers of another network of the same
+   * architecture when they are larger than this one's (e.g. those of a network about to
+   * be destroyed), so that this one does not allocate them again. Parameters stay as
+   * they are; neither network keeps a forward pass (backward() needs a new forward()).
+   * Nothing happens for another architecture. */
+  void adoptBuffers(WeightNetwork& other);
 
 private:
   Eigen::Map<const Matrix> localHeadWeights() const;

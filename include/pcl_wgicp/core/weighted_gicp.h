@@ -45,7 +45,7 @@ struct WeightedGicpSettings {
   int soft_correspondences = 1;      ///< k_d
   double tau = 1.0;                  ///< softmax temperature, m
   double max_correspondence_distance = 5.0; ///< m
-  unsigned int threads = 0;                 ///< OpenMP threads, 0 = all cores
+  unsigned int threads = 0;                 ///< threads, 0 = all cores
 };
 
 /** \brief Optional replacements for the built-in kd-tree searches (a PCL
@@ -164,7 +164,7 @@ public:
                       const Eigen::Matrix4f& T,
                       double max_range);
 
-  /** \brief The OpenMP thread count settings().threads stands for. */
+  /** \brief The thread count settings().threads stands for. */
   int effectiveThreads() const;
 
 private:

@@ -57,7 +57,7 @@ struct FactorSettings {
   double tau = 1.0;              ///< softmax temperature in metres
   double delta = 1e-3;           ///< smoothing of rho in metres
   double max_sq_distance = 25.0; ///< squared maximum correspondence distance, m^2
-  int threads = 1;               ///< OpenMP threads (results do not depend on it)
+  int threads = 1;               ///< threads (results do not depend on it)
 };
 
 /** \brief Gauss-Newton system: H = sum w J^T M J, g = sum w J^T M d, cost E. */
@@ -103,6 +103,14 @@ public:
   WgicpFactor(const FactorInput& input,
               NeighbourSearch search,
               const FactorSettings& settings);
+
+  /** \brief Leaves the correspondence slots to the next factor on this thread
+   * (common/spare_buffers.h). */
+  ~WgicpFactor();
+  WgicpFactor(const WgicpFactor&) = default;
+  WgicpFactor(WgicpFactor&&) = default;
+  WgicpFactor& operator=(const WgicpFactor&) = default;
+  WgicpFactor& operator=(WgicpFactor&&) = default;
 
   /** \brief Search neighbours at T, evaluate omega and M there, cache them and
    * return the Gauss-Newton system at T. */

@@ -1,7 +1,9 @@
 #ifndef PCL_WGICP_IMPL_POINT_WEIGHT_ESTIMATION_HPP_
 #define PCL_WGICP_IMPL_POINT_WEIGHT_ESTIMATION_HPP_
 
+#include <pcl_wgicp/common/spare_buffers.h>
 #include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/core/estimator_buffers.h>
 #include <pcl_wgicp/core/model_cache.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/training_losses.h>
@@ -11,8 +13,6 @@
 #include <pcl/common/copy_point.h>
 #include <pcl/console/print.h>
 #include <pcl/type_traits.h>
-
-#include <omp.h>
 
 #include <cmath>
 #include <limits>
@@ -53,6 +53,19 @@ PointWeightEstimation<PointInT, PointOutT>::PointWeightEstimation()
 {
   feature_name_ = "PointWeightEstimation";
   k_ = 20;
+}
+
+template <typename PointInT, typename PointOutT>
+PointWeightEstimation<PointInT, PointOutT>::~PointWeightEstimation()
+{
+  if (points_.capacity()
+      == 0) // never computed (or moved from): keep the spare there is
+    return;
+  core::EstimatorBuffers spare;
+  spare.points = std::move(points_);
+  spare.eigen = std::move(eigen_);
+  spare.network = std::move(network_);
+  core::keepSpareEstimatorBuffers(std::move(spare));
 }
 
 template <typename PointInT, typename PointOutT>
@@ -162,6 +175,12 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
   const std::size_t n = input_->size();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const int threads = common::resolveThreadCount(static_cast<int>(threads_));
+  if (points_.capacity() == 0) { // a new estimator: take a destroyed one's buffers
+    core::EstimatorBuffers spare = core::takeSpareEstimatorBuffers();
+    points_ = std::move(spare.points);
+    eigen_ = std::move(spare.eigen);
+    network_.adoptBuffers(spare.network);
+  }
 
   // The registration's neighbourhoods: float points (NaN when invalid), the same
   // kd-tree and the same covariance routine, so the covariances are identical.
@@ -175,7 +194,7 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
   }
   auto tree = std::make_shared<core::KdTree>();
   tree->build(points_);
-  auto covariances = std::make_shared<MatricesVector>();
+  auto covariances = common::SpareBuffers<MatricesVector>::makeShared(n);
   if (!core::computeCovariances(
           *tree, points_, k_, epsilon_, threads, *covariances, &eigen_)) {
     PCL_ERROR("[pcl_wgicp::%s::compute] the cloud has %zu finite points, fewer than "

@@ -15,7 +15,7 @@
  * Scans are instantaneous (no motion distortion) at frame_rate_hz.
  *
  * Everything random comes from counter-based hashes of (seed, frame, beam, column): the
- * same seed gives bit-identical clouds whatever the number of OpenMP threads.
+ * same seed gives bit-identical clouds whatever the number of threads.
  */
 #pragma once
 
@@ -86,8 +86,8 @@ public:
   double groundHeight(double x, double y) const;
 
   /** \brief Ray-cast frame i with noise and dropout. Points are ordered by beam (top
-   * first), then by azimuth. Uses OpenMP over beams; the result does not depend on the
-   * thread count. */
+   * first), then by azimuth. Runs the beams in parallel (common::parallelFor); the
+   * result does not depend on the thread count. */
   SimulatedFrame simulateFrame(std::size_t i) const;
 
   /** \brief Noise-free reference query: the range along a world ray at a time, testing

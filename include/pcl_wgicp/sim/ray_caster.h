@@ -5,7 +5,7 @@
  * sensor frame and buckets them by azimuth (0.5° bins); each ray then tests its bin.
  * Rays are intersected analytically with the ground plane, boxes, cylinders and tree
  * canopies; noise and dropout come from counter-based hashes of (seed, frame, beam,
- * column), so a scan does not depend on the number of OpenMP threads.
+ * column), so a scan does not depend on the number of threads.
  */
 #pragma once
 
