@@ -26,7 +26,7 @@ ratios() { # pair each threads:2 line with its threads:1 line
               printf "\n" } }'
 }
 
-spin() { nice -n "$1" sh -c 'while :; do :; done' & echo $!; }
+spin() { nice -n "$1" sh -c 'while :; do :; done' >/dev/null 2>&1 & echo $!; }
 
 echo "== quiet (load average: $(cut -d' ' -f1-3 /proc/loadavg))"
 cases | ratios

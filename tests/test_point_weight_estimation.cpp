@@ -297,9 +297,9 @@ TEST(PointWeightEstimation, IdenticalForOneAndTwoThreads)
 
 TEST(PointWeightEstimation, FreshEstimatorsTakeOverBuffersAndAgree)
 {
-  // Estimators built in a loop reuse a destroyed one's buffers (core/estimator_buffers.h);
-  // the weights and covariances must be exactly those of one reused estimator, also
-  // when the clouds shrink and grow.
+  // Estimators built in a loop reuse a destroyed one's buffers
+  // (core/estimator_buffers.h); the weights and covariances must be exactly those of
+  // one reused estimator, also when the clouds shrink and grow.
   PointWeightEstimation<pcl::PointXYZ> reused;
   reused.setModel(makeModel(false));
   for (const int n : { 4000, 1500, 6000 }) {

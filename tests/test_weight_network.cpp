@@ -422,13 +422,16 @@ TEST(WeightNetwork, AdoptedBuffersGiveTheSameResults)
   reference.backward(c, g_ref);
 
   // The donor ran a larger cloud with other parameters; the taker gets its buffers.
-  WeightNetwork<float> donor = makeProblem(NetworkArchitecture(), 5000, 17).net.cast<float>();
+  WeightNetwork<float> donor
+      = makeProblem(NetworkArchitecture(), 5000, 17).net.cast<float>();
   Eigen::VectorXf w_donor;
-  donor.forward(makeProblem(NetworkArchitecture(), 5000, 17).inputs.cast<float>(), w_donor);
+  donor.forward(makeProblem(NetworkArchitecture(), 5000, 17).inputs.cast<float>(),
+                w_donor);
   WeightNetwork<float> taker = p.net.cast<float>();
   taker.adoptBuffers(donor);
   Eigen::VectorXf w, g;
-  EXPECT_THROW(donor.backward(w_donor, g), std::logic_error); // its forward pass is gone
+  EXPECT_THROW(donor.backward(w_donor, g),
+               std::logic_error); // its forward pass is gone
   taker.forward(x, w);
   taker.backward(c, g);
   EXPECT_EQ(w, w_ref);

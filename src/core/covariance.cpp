@@ -31,10 +31,11 @@ decomposeCovariance(const Eigen::Matrix3d& covariance)
 namespace
 {
 
-/** Covariances (and eigen-decompositions) of the points [begin, end). */
+/** Covariances (and eigen-decompositions) of the points order[begin, end). */
 void
 covariancesOfRange(const KdTree& tree,
                    const KdTree::Points& points,
+                   const std::vector<int>& order,
                    int k,
                    double epsilon,
                    int begin,
@@ -42,9 +43,13 @@ covariancesOfRange(const KdTree& tree,
                    Matrix3dVector& covariances,
                    std::vector<NeighbourhoodEigen>* eigen)
 {
-  std::vector<int> idx(k);
-  std::vector<float> d2(k);
-  for (int i = begin; i < end; ++i) {
+  // One pair of neighbour buffers per thread, kept between calls.
+  thread_local std::vector<int> idx;
+  thread_local std::vector<float> d2;
+  idx.resize(k);
+  d2.resize(k);
+  for (int j = begin; j < end; ++j) {
+    const int i = order[j];
     if (!points[i].allFinite())
       continue;
     const int found = tree.knn(points[i], k, idx.data(), d2.data());
@@ -54,6 +59,36 @@ covariancesOfRange(const KdTree& tree,
     if (eigen)
       (*eigen)[i] = e;
   }
+}
+
+/** The order to query the points in: the tree's leaf order (consecutive queries
+ * share tree nodes and neighbours in cache) when it visits every finite point once,
+ * else 0, 1, ..., n - 1. Each point's result does not depend on the order. */
+std::vector<int>
+queryOrder(const KdTree& tree, const KdTree::Points& points)
+{
+  const std::size_t n = points.size();
+  std::vector<int> order;
+  std::vector<char> seen(n, 0);
+  std::size_t finite = 0;
+  for (const auto& p : points)
+    finite += p.allFinite() ? 1 : 0;
+  bool ok = tree.size() == finite;
+  order.reserve(n);
+  for (std::size_t j = 0; ok && j < tree.size(); ++j) {
+    const int i = tree.originalIndex(j);
+    ok = i >= 0 && static_cast<std::size_t>(i) < n && !seen[i] && points[i].allFinite();
+    if (ok) {
+      seen[i] = 1;
+      order.push_back(i);
+    }
+  }
+  if (!ok) {
+    order.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      order[i] = static_cast<int>(i);
+  }
+  return order;
 }
 
 } // namespace
@@ -69,18 +104,20 @@ computeCovariances(const KdTree& tree,
 {
   if (k < 3 || static_cast<std::size_t>(k) > tree.size())
     return false;
-  const int n = static_cast<int>(points.size());
   covariances.assign(points.size(), Eigen::Matrix3d::Identity());
   if (eigen)
     eigen->assign(points.size(), NeighbourhoodEigen());
+  const std::vector<int> order = queryOrder(tree, points);
+  const int m = static_cast<int>(order.size());
   const int block = 128;
-  common::parallelFor((n + block - 1) / block, threads, [&](int b) {
+  common::parallelFor((m + block - 1) / block, threads, [&](int b) {
     covariancesOfRange(tree,
                        points,
+                       order,
                        k,
                        epsilon,
                        b * block,
-                       std::min(n, (b + 1) * block),
+                       std::min(m, (b + 1) * block),
                        covariances,
                        eigen);
   });

@@ -57,7 +57,16 @@ public:
       index_ = std::make_unique<Index>(
           3, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size));
       index_->buildIndex();
+      storeInLeafOrder();
     }
+  }
+
+  /** \brief The original index of the tree's j-th point, j < size(). The tree stores
+   * its points leaf by leaf, so j = 0, 1, ... walks the cloud in a spatially coherent
+   * order: queries made in that order find their tree nodes in cache. */
+  int originalIndex(std::size_t j) const
+  {
+    return original_[j];
   }
 
   /** \brief Number of (finite) points in the tree. */
@@ -110,6 +119,23 @@ public:
   }
 
 private:
+  /** Permute the stored points into the order of the tree's leaves, so that a leaf's
+   * points are contiguous in memory (nanoflann visits them through vAcc, which then
+   * becomes the identity). Neighbours and their order do not change. */
+  void storeInLeafOrder()
+  {
+    auto& order = index_->vAcc;
+    Points points(points_.size());
+    std::vector<int> original(original_.size());
+    for (std::size_t j = 0; j < order.size(); ++j) {
+      points[j] = points_[order[j]];
+      original[j] = original_[order[j]];
+      order[j] = j;
+    }
+    points_.swap(points);
+    original_.swap(original);
+  }
+
   static constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 
   /** nanoflann result set for one neighbour within a radius: pruning starts at
