@@ -10,11 +10,28 @@ namespace core
 namespace
 {
 
+// An estimator destroyed while its thread (or the program) ends, after the slot was
+// destroyed, keeps nothing: the flag is trivially destructible and outlives the slot.
+bool&
+slotGone()
+{
+  thread_local bool gone = false;
+  return gone;
+}
+
+struct Slot {
+  EstimatorBuffers buffers;
+  ~Slot()
+  {
+    slotGone() = true;
+  }
+};
+
 EstimatorBuffers&
 spare()
 {
-  thread_local EstimatorBuffers buffers;
-  return buffers;
+  thread_local Slot slot;
+  return slot.buffers;
 }
 
 } // namespace
@@ -22,12 +39,15 @@ spare()
 void
 keepSpareEstimatorBuffers(EstimatorBuffers&& buffers)
 {
-  spare() = std::move(buffers);
+  if (!slotGone())
+    spare() = std::move(buffers);
 }
 
 EstimatorBuffers
 takeSpareEstimatorBuffers()
 {
+  if (slotGone())
+    return EstimatorBuffers();
   EstimatorBuffers out = std::move(spare());
   spare() = EstimatorBuffers();
   return out;

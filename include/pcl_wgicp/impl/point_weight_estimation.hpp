@@ -58,8 +58,8 @@ PointWeightEstimation<PointInT, PointOutT>::PointWeightEstimation()
 template <typename PointInT, typename PointOutT>
 PointWeightEstimation<PointInT, PointOutT>::~PointWeightEstimation()
 {
-  if (points_.capacity()
-      == 0) // never computed (or moved from): keep the spare there is
+  // Never computed (or moved from): leave the spare there is.
+  if (points_.capacity() == 0)
     return;
   core::EstimatorBuffers spare;
   spare.points = std::move(points_);
