@@ -8,6 +8,10 @@ option(PCL_WGICP_BUILD_BENCHMARKS "Build the Google Benchmark suites" OFF)
 option(PCL_WGICP_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
 option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+# ThreadSanitizer cannot see the synchronisation inside Debian's (uninstrumented) oneTBB, but it
+# can see OpenMP's through libarcher: the sanitizer script's TSan build runs the same loops on
+# OpenMP (common/parallel.h) to check the library's own code for races.
+option(PCL_WGICP_PARALLEL_OPENMP "Run the parallel loops on OpenMP instead of oneTBB" OFF)
 set(PCL_WGICP_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of the real lidar data used by tests and tools (never copied into the project)")
 
@@ -34,7 +38,9 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 # OpenMP gives the default thread count (OMP_NUM_THREADS, omp_set_num_threads); the library's
 # parallel loops run on oneTBB (common/parallel.h), which stays private to the library.
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-find_package(TBB REQUIRED)
+if(NOT PCL_WGICP_PARALLEL_OPENMP)
+  find_package(TBB REQUIRED)
+endif()
 # Cairo draws the pictures (PNG, SVG, PDF); it stays private to the library.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
@@ -63,8 +69,12 @@ target_include_directories(pcl_wgicp PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(pcl_wgicp SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(pcl_wgicp PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX
-                      PRIVATE TBB::tbb PkgConfig::CAIRO ${CMAKE_DL_LIBS}
+                      PRIVATE $<$<NOT:$<BOOL:${PCL_WGICP_PARALLEL_OPENMP}>>:TBB::tbb>
+                              PkgConfig::CAIRO ${CMAKE_DL_LIBS}
                               $<BUILD_INTERFACE:pcl_wgicp_warnings>)
+if(PCL_WGICP_PARALLEL_OPENMP)
+  target_compile_definitions(pcl_wgicp PRIVATE PCL_WGICP_PARALLEL_OPENMP)
+endif()
 target_compile_definitions(pcl_wgicp PUBLIC ${PCL_DEFINITIONS}
   # The library's loops are its parallel unit: Eigen's own OpenMP products inside them
   # would open nested teams.

@@ -21,9 +21,9 @@ common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
 asan_tests=(test_sequence_io test_model_io test_model_path test_fuzz_regressions
             test_wgicp_bad_input test_wgicp_core test_point_weight_estimation
             test_weight_network test_point_features test_degenerate_scenes)
-# The threaded code: registration (OpenMP correspondences / reductions), covariances, the
+# The threaded code: registration (parallel correspondences / reductions), covariances, the
 # network, the simulator, the weight estimator, and the concurrency test.
-tsan_tests=(test_wgicp_core test_wgicp test_wgicp_weights test_weight_network
+tsan_tests=(test_common test_wgicp_core test_wgicp test_wgicp_weights test_weight_network
             test_lidar_simulator test_point_weight_estimation test_concurrency)
 
 stage_start=$(date +%s)
@@ -52,7 +52,9 @@ fi
 if [[ "$what" == all || "$what" == tsan ]]; then
   t0=$(date +%s)
   san="-fsanitize=thread -fno-omit-frame-pointer"
-  cmake -S . -B build-tsan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=OFF \
+  # The loops run on OpenMP here (PCL_WGICP_PARALLEL_OPENMP): Debian's oneTBB is not
+  # instrumented, and TSan reports its internal task hand-over as races.
+  cmake -S . -B build-tsan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=OFF -DPCL_WGICP_PARALLEL_OPENMP=ON \
         "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
         "-DCMAKE_SHARED_LINKER_FLAGS=$san" -DPCL_WGICP_DATA_DIR="$data_dir" > /dev/null
   cmake --build build-tsan -j"$jobs" --target "${tsan_tests[@]}"

@@ -1,6 +1,28 @@
 // parallelFor on oneTBB: one task arena per calling thread and thread count, so
-// concurrent callers never queue behind each other's arena slots.
+// concurrent callers never queue behind each other's arena slots. With
+// PCL_WGICP_PARALLEL_OPENMP (CMake option, for the ThreadSanitizer build only) the same
+// loops run on OpenMP, whose synchronisation TSan sees through libarcher.
 #include <pcl_wgicp/common/parallel.h>
+
+#ifdef PCL_WGICP_PARALLEL_OPENMP
+
+namespace pcl_wgicp
+{
+namespace common
+{
+
+void
+parallelForTasks(int tasks, int threads, void (*call)(void*, int), void* context)
+{
+#pragma omp parallel for num_threads(threads > 1 ? threads : 1) schedule(dynamic, 1)
+  for (int t = 0; t < tasks; ++t)
+    call(context, t);
+}
+
+} // namespace common
+} // namespace pcl_wgicp
+
+#else
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -53,3 +75,5 @@ parallelForTasks(int tasks, int threads, void (*call)(void*, int), void* context
 
 } // namespace common
 } // namespace pcl_wgicp
+
+#endif
