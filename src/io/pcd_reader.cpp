@@ -1,5 +1,7 @@
 #include <pcl_wgicp/io/pcd_reader.h>
 
+#include <pcl_wgicp/common/spare_buffers.h>
+
 #include "text_file.h"
 
 #include <pcl/PCLPointCloud2.h>
@@ -14,6 +16,8 @@
 #include <fstream>
 #include <limits>
 #include <new>
+#include <utility>
+#include <vector>
 
 namespace pcl_wgicp
 {
@@ -202,8 +206,14 @@ loadPcd(const std::string& path)
 {
   if (!std::ifstream(path, std::ios::binary))
     fail(path, std::string("cannot open for reading (") + std::strerror(errno) + ")");
+  // The file's bytes and the cloud's points reuse the storage of earlier reads on this
+  // thread (common/spare_buffers.h): a sequence reader would otherwise fault in some
+  // megabytes of fresh memory per scan.
+  using Bytes = std::vector<std::uint8_t>;
+  using Points = pcl::PointCloud<pcl::PointXYZI>::VectorType;
   pcl::PCDReader reader;
   pcl::PCLPointCloud2 blob;
+  blob.data = common::SpareBuffers<Bytes>::take(0);
   Eigen::Vector4f origin;
   Eigen::Quaternionf orientation;
   int version = 0, data_type = 0;
@@ -272,7 +282,12 @@ loadPcd(const std::string& path)
   const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
   if (blob.data.size() < n * blob.point_step)
     fail(path, "decoded data is shorter than POINTS × point size (corrupt file)");
-  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZI>);
+  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(
+      new pcl::PointCloud<pcl::PointXYZI>, [](pcl::PointCloud<pcl::PointXYZI>* c) {
+        common::SpareBuffers<Points>::keep(std::move(c->points));
+        delete c;
+      });
+  cloud->points = common::SpareBuffers<Points>::take(n);
   cloud->resize(n);
   bool dense = true;
   for (std::size_t i = 0; i < n; ++i) {
@@ -287,6 +302,7 @@ loadPcd(const std::string& path)
   cloud->width = blob.width;
   cloud->height = blob.height;
   cloud->is_dense = dense;
+  common::SpareBuffers<Bytes>::keep(std::move(blob.data));
   return cloud;
 }
 
