@@ -228,86 +228,79 @@ WeightNetwork<Scalar>::forward(const Eigen::Ref<const Matrix>& inputs, Vector& w
   // Eigen's own OpenMP products are off in the library (EIGEN_DONT_PARALLELIZE): the
   // blocks are the parallel unit.
   const int threads = resolvedThreads();
-  {
-    const auto point_mlp = [&](Eigen::Index b) {
-      const BlockRange r = blockRange(b, kBlockSize, n);
-      auto z = standardized_.middleCols(r.start, r.size);
-      z = ((inputs.middleCols(r.start, r.size).colwise() - input_mean_)
-               .array()
-               .colwise()
-           * input_inv_std_.array())
-              .matrix();
-      for (int l = 0; l < p; ++l) {
-        auto out = activations_[l].middleCols(r.start, r.size);
-        if (l == 0)
-          product<Scalar>(layerWeights(l), z, false, layerBias(l).data(), out);
-        else
-          product<Scalar>(layerWeights(l),
-                          activations_[l - 1].middleCols(r.start, r.size),
-                          false,
-                          layerBias(l).data(),
-                          out);
-        nn::leakyRelu<Scalar>(out, slope);
-      }
-      // Per-block max with vectorised column maxima; the argmax is found later,
-      // only for the block that holds each channel's global max.
-      const auto local = activations_[p - 1].middleCols(r.start, r.size);
-      auto m = block_max_.col(b);
-      m = local.col(0);
-      for (Eigen::Index j = 1; j < r.size; ++j)
-        m = m.cwiseMax(local.col(j));
-    };
-
-    const auto head = [&](Eigen::Index b) {
-      const BlockRange r = blockRange(b, kBlockSize, n);
-      for (int l = p; l < layers; ++l) {
-        auto out = activations_[l].middleCols(r.start, r.size);
-        if (l == p) {
-          product<Scalar>(localHeadWeights(),
-                          activations_[p - 1].middleCols(r.start, r.size),
-                          false,
-                          head_bias_.data(),
-                          out);
-        } else
-          product<Scalar>(layerWeights(l),
-                          activations_[l - 1].middleCols(r.start, r.size),
-                          false,
-                          layerBias(l).data(),
-                          out);
-        if (l + 1 < layers)
-          nn::leakyRelu<Scalar>(out, slope);
-        else
-          nn::sigmoid<Scalar>(out);
-      }
-    };
-
-    common::parallelFor(
-        static_cast<int>(blocks), threads, [&](int b) { point_mlp(b); });
-
-    {
-      // Max is order-independent; ties go to the lowest point index: the first
-      // block reaching the max, and in it the first point.
-      global_ = block_max_.col(0);
-      for (Eigen::Index b = 1; b < blocks; ++b)
-        global_ = global_.cwiseMax(block_max_.col(b));
-      const auto& top = activations_[p - 1];
-      for (Eigen::Index c = 0; c < global_.size(); ++c) {
-        Eigen::Index b = 0;
-        while (b + 1 < blocks && !(block_max_(c, b) == global_(c)))
-          ++b;
-        const BlockRange r = blockRange(b, kBlockSize, n);
-        Eigen::Index j = r.start;
-        while (j + 1 < r.start + r.size && !(top(c, j) == global_(c)))
-          ++j;
-        argmax_(c) = j;
-      }
-      // The global half of the head's first layer is the same for every point.
-      head_bias_.noalias() = globalHeadWeights() * global_;
-      head_bias_ += layerBias(p);
+  const auto point_mlp = [&](Eigen::Index b) {
+    const BlockRange r = blockRange(b, kBlockSize, n);
+    auto z = standardized_.middleCols(r.start, r.size);
+    z = ((inputs.middleCols(r.start, r.size).colwise() - input_mean_).array().colwise()
+         * input_inv_std_.array())
+            .matrix();
+    for (int l = 0; l < p; ++l) {
+      auto out = activations_[l].middleCols(r.start, r.size);
+      if (l == 0)
+        product<Scalar>(layerWeights(l), z, false, layerBias(l).data(), out);
+      else
+        product<Scalar>(layerWeights(l),
+                        activations_[l - 1].middleCols(r.start, r.size),
+                        false,
+                        layerBias(l).data(),
+                        out);
+      nn::leakyRelu<Scalar>(out, slope);
     }
+    // Per-block max with vectorised column maxima; the argmax is found later,
+    // only for the block that holds each channel's global max.
+    const auto local = activations_[p - 1].middleCols(r.start, r.size);
+    auto m = block_max_.col(b);
+    m = local.col(0);
+    for (Eigen::Index j = 1; j < r.size; ++j)
+      m = m.cwiseMax(local.col(j));
+  };
 
-    common::parallelFor(static_cast<int>(blocks), threads, [&](int b) { head(b); });
+  const auto head = [&](Eigen::Index b) {
+    const BlockRange r = blockRange(b, kBlockSize, n);
+    for (int l = p; l < layers; ++l) {
+      auto out = activations_[l].middleCols(r.start, r.size);
+      if (l == p) {
+        product<Scalar>(localHeadWeights(),
+                        activations_[p - 1].middleCols(r.start, r.size),
+                        false,
+                        head_bias_.data(),
+                        out);
+      } else
+        product<Scalar>(layerWeights(l),
+                        activations_[l - 1].middleCols(r.start, r.size),
+                        false,
+                        layerBias(l).data(),
+                        out);
+      if (l + 1 < layers)
+        nn::leakyRelu<Scalar>(out, slope);
+      else
+        nn::sigmoid<Scalar>(out);
+    }
+  };
+
+  common::parallelFor(static_cast<int>(blocks), threads, [&](int b) { point_mlp(b); });
+
+  // Max is order-independent; ties go to the lowest point index: the first
+  // block reaching the max, and in it the first point.
+  global_ = block_max_.col(0);
+  for (Eigen::Index b = 1; b < blocks; ++b)
+    global_ = global_.cwiseMax(block_max_.col(b));
+  const auto& top = activations_[p - 1];
+  for (Eigen::Index c = 0; c < global_.size(); ++c) {
+    Eigen::Index b = 0;
+    while (b + 1 < blocks && !(block_max_(c, b) == global_(c)))
+      ++b;
+    const BlockRange r = blockRange(b, kBlockSize, n);
+    Eigen::Index j = r.start;
+    while (j + 1 < r.start + r.size && !(top(c, j) == global_(c)))
+      ++j;
+    argmax_(c) = j;
   }
+  // The global half of the head's first layer is the same for every point.
+  head_bias_.noalias() = globalHeadWeights() * global_;
+  head_bias_ += layerBias(p);
+
+  common::parallelFor(static_cast<int>(blocks), threads, [&](int b) { head(b); });
   weights = activations_[layers - 1].row(0).head(n).transpose();
 }
 
