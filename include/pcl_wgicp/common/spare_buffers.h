@@ -5,7 +5,8 @@
  * (covariances, correspondence slots) for every cloud. Freed all together, they go
  * back to the operating system, and each new object then pays a page fault per 4 KiB
  * page, which on a virtual machine costs more than filling the array
- * (docs/BENCHMARKS.md, "Memory reuse"). A container handed to keep() stays allocated
+ * (docs/BENCHMARKS.md, "Fresh objects and memory
+ * reuse"). A container handed to keep() stays allocated
  * on this thread; take() hands it out again.
  */
 #pragma once
@@ -21,11 +22,12 @@ namespace pcl_wgicp
 namespace common
 {
 
-/** \brief At most kSlots spare containers of type Container per thread. */
-template <typename Container> class SpareBuffers
+/** \brief At most kSlots spare containers of type Container per thread. Container
+ * needs capacity() (0: nothing worth keeping) and clear() (keeps the storage). */
+template <typename Container, std::size_t Slots = 4> class SpareBuffers
 {
 public:
-  static constexpr std::size_t kSlots = 4;
+  static constexpr std::size_t kSlots = Slots;
 
   /** \brief Keep a container's storage (it is cleared); when all slots are full the
    * smallest container, this one included, is freed. */

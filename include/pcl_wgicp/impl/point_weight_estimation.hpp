@@ -65,7 +65,7 @@ PointWeightEstimation<PointInT, PointOutT>::~PointWeightEstimation()
   spare.points = std::move(points_);
   spare.eigen = std::move(eigen_);
   spare.network = std::move(network_);
-  core::keepSpareEstimatorBuffers(std::move(spare));
+  core::SpareEstimatorBuffers::keep(std::move(spare));
 }
 
 template <typename PointInT, typename PointOutT>
@@ -176,7 +176,7 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const int threads = common::resolveThreadCount(static_cast<int>(threads_));
   if (points_.capacity() == 0) { // a new estimator: take a destroyed one's buffers
-    core::EstimatorBuffers spare = core::takeSpareEstimatorBuffers();
+    core::EstimatorBuffers spare = core::SpareEstimatorBuffers::take(0);
     points_ = std::move(spare.points);
     eigen_ = std::move(spare.eigen);
     network_.adoptBuffers(spare.network);
