@@ -41,6 +41,9 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 if(NOT PCL_WGICP_PARALLEL_OPENMP)
   find_package(TBB REQUIRED)
 endif()
+# Ceres solves the mapping's pose graph (mapping/pose_graph.h); private to the library like
+# oneTBB and Cairo.
+find_package(Ceres REQUIRED)
 # Cairo draws the pictures (PNG, SVG, PDF); it stays private to the library.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
@@ -70,7 +73,7 @@ target_include_directories(pcl_wgicp PUBLIC
 target_include_directories(pcl_wgicp SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(pcl_wgicp PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX
                       PRIVATE $<$<NOT:$<BOOL:${PCL_WGICP_PARALLEL_OPENMP}>>:TBB::tbb>
-                              PkgConfig::CAIRO ${CMAKE_DL_LIBS}
+                              PkgConfig::CAIRO Ceres::ceres ${CMAKE_DL_LIBS}
                               $<BUILD_INTERFACE:pcl_wgicp_warnings>)
 if(PCL_WGICP_PARALLEL_OPENMP)
   target_compile_definitions(pcl_wgicp PRIVATE PCL_WGICP_PARALLEL_OPENMP)

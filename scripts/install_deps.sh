@@ -5,7 +5,7 @@ set -euo pipefail
 # their text; dpkg-dev + file: dpkg-shlibdeps and the binary check CPack uses for the .deb;
 # clang-format-14: the format check; ccache: faster rebuilds (used when present).
 packages=(build-essential cmake pkg-config dpkg-dev file libpcl-dev libeigen3-dev libflann-dev
-          libnanoflann-dev libtbb-dev libcairo2-dev fonts-dejavu-core libgtest-dev libbenchmark-dev
+          libnanoflann-dev libtbb-dev libceres-dev libcairo2-dev fonts-dejavu-core libgtest-dev libbenchmark-dev
           clang-format-14 ccache)
 missing=()
 for p in "${packages[@]}"; do

@@ -1,4 +1,4 @@
-// Frame-to-frame odometry (odometry/odometry.h).
+// Lidar odometry, frame-to-frame or scan-to-map (odometry/odometry.h).
 
 // GCC 12 at -O3 reports a false -Warray-bounds inside Eigen's SSE loads when PCL's own
 // GICP (its SVD transformation estimation) is instantiated; it is not in this file's
@@ -12,11 +12,13 @@
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
+#include <pcl/common/transforms.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/registration/gicp.h>
 
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <utility>
 
 namespace pcl_wgicp
@@ -51,12 +53,15 @@ checkOptions(const OdometryOptions& o)
   if (!(o.voxel_size >= 0.0) || o.covariance_neighbours < 3
       || o.soft_correspondences < 1 || !(o.soft_scale > 0.0)
       || !(o.max_correspondence_distance > 0.0)
-      || !(o.rejection_ratio >= 0.0 && o.rejection_ratio < 1.0) || o.threads < 0)
+      || !(o.rejection_ratio >= 0.0 && o.rejection_ratio < 1.0) || o.threads < 0
+      || o.local_map_keyframes < 0 || !(o.keyframe_distance >= 0.0)
+      || !(o.keyframe_angle_deg >= 0.0))
     throw OdometryError(
         "OdometryOptions: voxel_size >= 0, covariance_neighbours >= 3, "
         "soft_correspondences >= 1, soft_scale > 0, "
-        "max_correspondence_distance > 0, rejection_ratio in [0, 1) and "
-        "threads >= 0 are required");
+        "max_correspondence_distance > 0, rejection_ratio in [0, 1), "
+        "threads >= 0, local_map_keyframes >= 0, keyframe_distance >= 0 and "
+        "keyframe_angle_deg >= 0 are required");
   if (o.method == RegistrationMethod::PCL_GICP && !o.model.empty())
     throw OdometryError(
         "OdometryOptions: pcl::GeneralizedIterativeClosestPoint takes no "
@@ -72,9 +77,21 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
       CountingRegistration<pcl::GeneralizedIterativeClosestPoint<PointT, PointT>>>
       pcl_gicp;
   std::unique_ptr<PointWeightEstimation<PointT>> estimator;
-  /** The previous frame: the next alignment's target. */
+  /** The previous frame: the next alignment's target (frame-to-frame). */
   Frame target;
   Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
+  /** Scan-to-map: the recent keyframes (cloud in its own coordinates, pose T_0_k) and
+   * the local map built from them, in frame 0's coordinates. */
+  struct Keyframe {
+    typename Cloud::ConstPtr cloud;
+    Eigen::Matrix4d pose;
+  };
+  std::deque<Keyframe> keyframes;
+  typename Cloud::Ptr map;
+  /** The frame registered last. */
+  Frame last;
+  /** The pose T_0_k of the last keyframe. */
+  Eigen::Matrix4d last_keyframe = Eigen::Matrix4d::Identity();
 };
 
 template <typename PointT, typename Scalar>
@@ -111,6 +128,9 @@ Odometry<PointT, Scalar>::reset()
   records_.clear();
   impl_->target = Frame();
   impl_->velocity.setIdentity();
+  impl_->keyframes.clear();
+  impl_->map.reset();
+  impl_->last = Frame();
 }
 
 template <typename PointT, typename Scalar>
@@ -122,6 +142,13 @@ Odometry<PointT, Scalar>::getPoses() const
   for (const FrameRecord& r : records_)
     poses.push_back(r.pose);
   return poses;
+}
+
+template <typename PointT, typename Scalar>
+const typename Odometry<PointT, Scalar>::Frame&
+Odometry<PointT, Scalar>::getLastFrame() const
+{
+  return impl_->last;
 }
 
 template <typename PointT, typename Scalar>
@@ -207,10 +234,13 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
   record.index = records_.size();
   record.points = n;
   record.ms = ms;
+  const bool to_map = options_.local_map_keyframes > 0;
   if (!records_.empty()) {
-    // Stage 4: the guess. Stage 5: register to the previous frame (scan-to-map would
-    // register to a local map here instead).
+    // Stage 4: the guess. Stage 5: register to the previous frame, or to the local map
+    // (in frame 0's coordinates: the registration starts from the predicted pose).
     record.guess = guess;
+    const Eigen::Matrix4d start
+        = to_map ? Eigen::Matrix4d(records_.back().pose * guess) : guess;
     const auto t = Clock::now();
     Cloud aligned;
     Eigen::Matrix4d T;
@@ -218,7 +248,7 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
       auto& reg = *impl_->pcl_gicp;
       reg.setInputSource(frame.cloud);
       reg.setInputTarget(impl_->target.cloud);
-      reg.align(aligned, guess.cast<float>());
+      reg.align(aligned, start.cast<float>());
       record.converged = reg.hasConverged();
       record.iterations = reg.iterations();
       T = reg.getFinalTransformation().template cast<double>();
@@ -231,24 +261,97 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
         reg.setSourceWeights(*frame.weights);
       // The target (previous frame, its tree, covariances and weights) is already in
       // place.
-      reg.align(aligned, guess.template cast<Scalar>());
+      reg.align(aligned, start.template cast<Scalar>());
       record.converged = reg.hasConverged();
       record.iterations = reg.iterations();
       T = reg.getFinalTransformation().template cast<double>();
+      record.hessian = reg.getFinalHessian();
     }
     record.ms.registration = msSince(t);
-    if (!T.allFinite()) { // never a NaN pose: keep the guess
-      T = guess;
+    if (!T.allFinite() || !record.hessian.allFinite()) { // never a NaN pose
+      T = start;
+      record.hessian.setZero();
       record.converged = false;
     }
-    record.relative = T;
-    record.pose = records_.back().pose * T;
-    impl_->velocity = T; // the constant-velocity guess of the next frame
+    const Eigen::Matrix4d& previous = records_.back().pose;
+    if (to_map) {
+      record.pose = T;
+      record.relative = previous.inverse() * T;
+    } else {
+      record.relative = T;
+      record.pose = previous * T;
+      // Left perturbation of T_{i-1}_i -> of T_0_i: xi_0 = Ad(T_0_{i-1}) xi, so
+      // H_0 = Ad^-T H Ad^-1.
+      core::Matrix6d ad = core::Matrix6d::Zero();
+      const Eigen::Matrix3d R = previous.topLeftCorner<3, 3>();
+      const Eigen::Vector3d p = previous.topRightCorner<3, 1>();
+      ad.topLeftCorner<3, 3>() = R;
+      ad.bottomRightCorner<3, 3>() = R;
+      ad.bottomLeftCorner<3, 3>() << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(),
+          p.x(), 0.0;
+      ad.bottomLeftCorner<3, 3>() = ad.bottomLeftCorner<3, 3>() * R;
+      const core::Matrix6d ad_inv = ad.inverse();
+      record.hessian = ad_inv.transpose() * record.hessian * ad_inv;
+    }
+    impl_->velocity = record.relative; // the constant-velocity guess of the next frame
   }
+  impl_->last = frame;
   // Stage 6.
-  keepAsTarget(frame);
+  record.keyframe = isKeyframe(record.pose);
+  if (record.keyframe)
+    impl_->last_keyframe = record.pose;
+  if (to_map) {
+    if (record.keyframe)
+      updateLocalMap(frame, record.pose, record.ms);
+  } else
+    keepAsTarget(frame);
   records_.push_back(record);
   return records_.back();
+}
+
+template <typename PointT, typename Scalar>
+bool
+Odometry<PointT, Scalar>::isKeyframe(const Eigen::Matrix4d& pose) const
+{
+  if (records_.empty())
+    return true;
+  const Eigen::Matrix4d delta = impl_->last_keyframe.inverse() * pose;
+  const double moved = delta.topRightCorner<3, 1>().norm();
+  const double cos_angle = std::min(
+      1.0, std::max(-1.0, 0.5 * (delta.topLeftCorner<3, 3>().trace() - 1.0)));
+  const double turned_deg = std::acos(cos_angle) * 180.0 / M_PI;
+  return moved >= options_.keyframe_distance
+         || turned_deg >= options_.keyframe_angle_deg;
+}
+
+template <typename PointT, typename Scalar>
+void
+Odometry<PointT, Scalar>::updateLocalMap(const Frame& frame,
+                                         const Eigen::Matrix4d& pose,
+                                         StageTimes& ms)
+{
+  auto& keyframes = impl_->keyframes;
+  const auto t = Clock::now();
+  keyframes.push_back({ frame.cloud, pose });
+  while (keyframes.size() > static_cast<std::size_t>(options_.local_map_keyframes))
+    keyframes.pop_front();
+  typename Cloud::Ptr map(new Cloud);
+  Cloud moved;
+  for (const auto& k : keyframes) {
+    pcl::transformPointCloud(*k.cloud, moved, k.pose.template cast<float>());
+    *map += moved;
+  }
+  if (options_.voxel_size > 0.0 && keyframes.size() > 1)
+    map = common::voxelDownsample<PointT>(map, options_.voxel_size);
+  impl_->map = map;
+  if (impl_->pcl_gicp) {
+    impl_->pcl_gicp->setInputTarget(map);
+  } else {
+    auto& reg = impl_->wgicp;
+    reg.clearTargetWeights();
+    reg.setInputTarget(map); // its covariances are computed at the next alignment
+  }
+  ms.map = msSince(t);
 }
 
 template <typename PointT, typename Scalar>

@@ -1,5 +1,5 @@
 /**
- * Frame-to-frame lidar odometry: a frame in, its pose out.
+ * Lidar odometry, frame-to-frame or scan-to-map: a frame in, its pose out.
  *
  * Every frame goes through the same stage sequence (Odometry::addFrame):
  *   1. deskew         (not yet: motion compensation with the velocity belongs here,
@@ -7,10 +7,14 @@
  *   2. downsample     voxel grid (OdometryOptions::voxel_size)
  *   3. weights        optional PointWeightEstimation: covariances and per-point weights
  *   4. guess          constant velocity: the previous frame's relative motion
- *   5. register       source = this frame, target = the previous frame (scan-to-map
- *                      registration would replace the target here by a local map)
- *   6. keep           the frame, its covariances and weights become the next target
- *                      without recomputation
+ *   5. register       source = this frame; target = the previous frame
+ *                      (frame-to-frame), or the local map (scan-to-map)
+ *   6. keep           frame-to-frame: the frame, its covariances and weights become
+ *                      the next target without recomputation; scan-to-map: a frame
+ *                      that moved far enough from the last keyframe becomes a
+ *                      keyframe, and the local map is rebuilt from the last
+ *                      local_map_keyframes keyframes (in frame 0's coordinates,
+ *                      voxelised; its covariances are computed once per rebuild)
  * Frames prepared by the caller (downsampled, covariances, weights, e.g. from
  * train::computeCloudFeatures) enter at stage 4 through addPreparedFrame.
  * Every frame leaves a FrameRecord: pose, relative pose, guess, per-stage times,
@@ -20,6 +24,7 @@
  */
 #pragma once
 
+#include <pcl_wgicp/core/types.h>
 #include <pcl_wgicp/io/sequence.h>
 
 #include <pcl/point_cloud.h>
@@ -76,6 +81,16 @@ struct OdometryOptions {
   /** \brief Weight-network model (file or name) for PointWeightEstimation in addFrame;
    * empty = no weights. WGICP only. */
   std::string model;
+  /** \brief Scan-to-map: the number of recent keyframes the local map is made of;
+   * 0 = frame-to-frame (the previous frame is the target). Weights and rejection apply
+   * to the scan; the map is unweighted. Default 0. */
+  int local_map_keyframes = 0;
+  /** \brief A frame becomes a keyframe (FrameRecord::keyframe; scan-to-map: it joins
+   * the local map) when it is at least this far (metres) from the last keyframe, or
+   * turned by keyframe_angle_deg. Frame 0 is one. Default 1. */
+  double keyframe_distance = 1.0;
+  /** \brief The keyframe rotation threshold, degrees. Default 10. */
+  double keyframe_angle_deg = 10.0;
 };
 
 /** \brief A frame ready for registration (stages 1-3 done). */
@@ -99,7 +114,9 @@ struct StageTimes {
   double network = 0.0;        ///< weight estimation (PointWeightEstimation: with its
                                ///< neighbourhoods and covariances)
   double registration = 0.0;   ///< setting up and aligning (covariances computed there
-                               ///< when none were given)
+                               ///< when none were given; scan-to-map: with the new
+                               ///< map's covariances after a keyframe)
+  double map = 0.0;            ///< scan-to-map: rebuilding the local map (keyframes)
 };
 
 /** \brief What the pipeline did with one frame. */
@@ -112,6 +129,13 @@ struct FrameRecord {
   int iterations = 0;     ///< registration iterations (0 for the first frame)
   bool converged = true;  ///< registration converged (true for the first frame)
   std::size_t points = 0; ///< points of the registered (downsampled) cloud
+  /** \brief The frame became a keyframe (OdometryOptions::keyframe_distance; frame 0
+   * always does). */
+  bool keyframe = false;
+  /** \brief The registration's final Hessian (WGICP; zero for pcl::GICP and frame 0),
+   * order (rx, ry, rz, tx, ty, tz), for a left perturbation of the pose in frame 0's
+   * coordinates, T_0_i <- Exp(xi) T_0_i, in both modes. */
+  core::Matrix6d hessian = core::Matrix6d::Zero();
 };
 
 /** \brief Frame-to-frame odometry with a constant-velocity guess; see the file comment.
@@ -153,6 +177,10 @@ public:
   /** \brief The poses T_0_i of the frames so far. */
   PoseVector getPoses() const;
 
+  /** \brief The last frame as it was registered: the downsampled cloud, its
+   * covariances (once computed) and weights. Empty before the first frame. */
+  const Frame& getLastFrame() const;
+
   /** \brief The options in use. */
   const OdometryOptions& getOptions() const
   {
@@ -172,6 +200,12 @@ private:
   /** Stage 6: the frame (with the covariances the registration used) becomes the
    * next target. */
   void keepAsTarget(const Frame& frame);
+
+  /** Stage 6: the frame at pose T_0_i is a keyframe (far enough from the last one). */
+  bool isKeyframe(const Eigen::Matrix4d& pose) const;
+
+  /** Stage 6, scan-to-map: the keyframe joins the local map, which is rebuilt. */
+  void updateLocalMap(const Frame& frame, const Eigen::Matrix4d& pose, StageTimes& ms);
 
   std::unique_ptr<Impl> impl_;
   OdometryOptions options_;

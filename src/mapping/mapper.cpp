@@ -1,0 +1,429 @@
+// Mapping with loop closure (mapping/mapper.h).
+
+#include <pcl_wgicp/mapping/mapper.h>
+
+#include <pcl_wgicp/common/voxel_downsample.h>
+#include <pcl_wgicp/mapping/pose_graph.h>
+
+#include <pcl/common/transforms.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace pcl_wgicp
+{
+namespace mapping
+{
+
+namespace
+{
+
+using Clock = std::chrono::steady_clock;
+
+double
+msSince(Clock::time_point start)
+{
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+/** Ad(T) for twists (omega, v) under left perturbation: Exp(Ad xi) T = T Exp(xi). */
+core::Matrix6d
+adjoint(const Eigen::Matrix4d& T)
+{
+  core::Matrix6d ad = core::Matrix6d::Zero();
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const Eigen::Vector3d p = T.topRightCorner<3, 1>();
+  Eigen::Matrix3d p_x;
+  p_x << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(), p.x(), 0.0;
+  ad.topLeftCorner<3, 3>() = R;
+  ad.bottomRightCorner<3, 3>() = R;
+  ad.bottomLeftCorner<3, 3>() = p_x * R;
+  return ad;
+}
+
+/** A symmetric positive definite information matrix from a Hessian that may be zero
+ * (a failed registration) or nearly singular (a degenerate scene). */
+core::Matrix6d
+informationFrom(const core::Matrix6d& hessian, double scale)
+{
+  core::Matrix6d info = scale * 0.5 * (hessian + hessian.transpose());
+  if (!info.allFinite())
+    info.setZero();
+  const double floor = std::max(1e-6 * info.trace() / 6.0, 1e-3);
+  info.diagonal().array() += floor;
+  return info;
+}
+
+void
+checkOptions(const MappingOptions& o)
+{
+  if (o.odometry.method != odometry::RegistrationMethod::WGICP)
+    throw std::invalid_argument("MappingOptions: the mapping runs on WGICP");
+  if (!(o.information_scale > 0.0) || !(o.robust_scale > 0.0) || o.graph_iterations < 1)
+    throw std::invalid_argument("MappingOptions: information and robust scales > 0 "
+                                "and graph iterations >= 1 are required");
+}
+
+} // namespace
+
+struct Mapper::Impl {
+  explicit Impl(const MappingOptions& o)
+      : options(o), odometry(o.odometry), descriptors(o.loops.descriptor),
+        verifier(o.loops, o.odometry.threads, o.odometry.covariance_neighbours)
+  {
+  }
+
+  struct Keyframe {
+    std::size_t frame = 0;
+    Cloud::ConstPtr cloud;                             ///< downsampled, own coordinates
+    std::shared_ptr<const std::vector<float>> weights; ///< null without a model
+    Eigen::Matrix4d odometry_pose = Eigen::Matrix4d::Identity(); ///< T_0_k
+    double path = 0.0; ///< odometry path length from frame 0 to here, metres
+  };
+
+  MappingOptions options;
+  odometry::Odometry<pcl::PointXYZI> odometry;
+  ScanContextDatabase descriptors;
+  PoseGraph graph;
+  std::vector<Keyframe> keyframes;
+  std::vector<LoopRecord> loops;
+  std::size_t accepted = 0;
+  std::size_t outside_search_radius = 0;
+  MappingTimes times;
+  /** The loop verification (its own registration: the odometry's keeps its map). */
+  LoopVerifier verifier;
+
+  void addKeyframe(const odometry::FrameRecord& record);
+  LoopRecord verify(std::size_t query, std::size_t match, const ScanContext::Match& m);
+  void solve();
+  /** The candidate and its neighbouring keyframes (none newer than the query minus half
+   * the minimum separation) in the candidate's coordinates, voxelised. */
+  Cloud::Ptr submap(std::size_t match, std::size_t query) const;
+};
+
+Mapper::Mapper(const MappingOptions& options)
+{
+  checkOptions(options);
+  impl_.reset(new Impl(options));
+}
+
+Mapper::~Mapper() = default;
+
+const odometry::FrameRecord&
+Mapper::addFrame(const Cloud::ConstPtr& scan)
+{
+  auto t = Clock::now();
+  const odometry::FrameRecord& record = impl_->odometry.addFrame(scan);
+  impl_->times.odometry += msSince(t);
+  if (record.keyframe)
+    impl_->addKeyframe(record);
+  return record;
+}
+
+void
+Mapper::Impl::addKeyframe(const odometry::FrameRecord& record)
+{
+  const auto& frame = odometry.getLastFrame();
+  Keyframe k;
+  k.frame = record.index;
+  k.cloud = frame.cloud;
+  k.weights = frame.weights;
+  k.odometry_pose = record.pose;
+  const std::size_t id = keyframes.size();
+  if (id == 0) {
+    graph.addNode(record.pose);
+  } else {
+    const Keyframe& prev = keyframes.back();
+    k.path = prev.path
+             + (record.pose.topRightCorner<3, 1>()
+                - prev.odometry_pose.topRightCorner<3, 1>())
+                   .norm();
+    PoseGraphEdge edge;
+    edge.from = id - 1;
+    edge.to = id;
+    edge.measurement = prev.odometry_pose.inverse() * record.pose;
+    // The Hessian is for T_0_k <- Exp(xi) T_0_k; the edge's for T_{k-1}_k: xi =
+    // Ad(T_0_{k-1}) xi'.
+    const core::Matrix6d ad = adjoint(prev.odometry_pose);
+    edge.information = informationFrom(ad.transpose() * record.hessian * ad,
+                                       options.information_scale);
+    graph.addNode(graph.getPose(id - 1) * edge.measurement);
+    graph.addEdge(edge);
+  }
+  keyframes.push_back(k);
+
+  if (!options.loops.enabled)
+    return;
+  auto t = Clock::now();
+  std::vector<Eigen::Vector3f> points;
+  points.reserve(k.cloud->size());
+  for (const auto& p : *k.cloud)
+    points.emplace_back(p.x, p.y, p.z);
+  ScanContext descriptor(points, options.loops.descriptor);
+  std::vector<ScanContextDatabase::Candidate> candidates;
+  const std::size_t separation = options.loops.min_frame_separation;
+  if (k.frame >= separation)
+    candidates = descriptors.query(descriptor,
+                                   k.frame - separation + 1,
+                                   options.loops.max_descriptor_distance,
+                                   options.loops.candidates);
+  descriptors.add(k.frame, std::move(descriptor));
+  times.descriptor += msSince(t);
+
+  for (const auto& candidate : candidates) {
+    t = Clock::now();
+    // Database ids are frame indices; find the candidate's keyframe.
+    const auto it = std::lower_bound(
+        keyframes.begin(),
+        keyframes.end(),
+        candidate.id,
+        [](const Keyframe& a, std::size_t frame) { return a.frame < frame; });
+    if (it == keyframes.end() || it->frame != candidate.id)
+      continue;
+    const std::size_t match = static_cast<std::size_t>(it - keyframes.begin());
+    const double apart = (graph.getPose(id).topRightCorner<3, 1>()
+                          - graph.getPose(match).topRightCorner<3, 1>())
+                             .norm();
+    const double bound = options.loops.max_correction_absolute
+                         + options.loops.max_correction_ratio * (k.path - it->path);
+    if (apart > options.loops.max_search_radius + bound) {
+      ++outside_search_radius;
+      continue;
+    }
+    LoopRecord loop = verify(id, match, candidate.match);
+    times.verification += msSince(t);
+    loops.push_back(loop);
+    if (!loop.accepted)
+      continue;
+    PoseGraphEdge edge;
+    edge.from = match;
+    edge.to = id;
+    edge.measurement = loop.relative;
+    edge.information
+        = informationFrom(verifier.getHessian(), options.information_scale);
+    edge.robust = true;
+    graph.addEdge(edge);
+    ++accepted;
+    solve();
+    break; // one loop per keyframe is enough; the next keyframes add more
+  }
+}
+
+Mapper::Cloud::Ptr
+Mapper::Impl::submap(std::size_t match, std::size_t query) const
+{
+  const int s = options.loops.submap_keyframes;
+  const std::size_t newest_frame
+      = keyframes[query].frame - options.loops.min_frame_separation / 2;
+  const Eigen::Matrix4d to_match = keyframes[match].odometry_pose.inverse();
+  Cloud::Ptr map(new Cloud);
+  Cloud moved;
+  const std::size_t lo = match >= static_cast<std::size_t>(s) ? match - s : 0;
+  for (std::size_t j = lo; j <= match + s && j < keyframes.size(); ++j) {
+    if (keyframes[j].frame > newest_frame && j != match)
+      continue;
+    const Eigen::Matrix4d T = to_match * keyframes[j].odometry_pose;
+    pcl::transformPointCloud(*keyframes[j].cloud, moved, T.cast<float>());
+    *map += moved;
+  }
+  const double voxel = options.odometry.voxel_size;
+  if (voxel > 0.0)
+    map = common::voxelDownsample<pcl::PointXYZI>(map, voxel);
+  return map;
+}
+
+LoopRecord
+Mapper::Impl::verify(std::size_t query, std::size_t match, const ScanContext::Match& m)
+{
+  LoopVerifier::Guesses guesses;
+  guesses.push_back(graph.getPose(match).inverse() * graph.getPose(query));
+  Eigen::Matrix4d from_yaw = Eigen::Matrix4d::Identity();
+  from_yaw.topLeftCorner<3, 3>()
+      = Eigen::AngleAxisd(m.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  guesses.push_back(from_yaw);
+  LoopRecord loop = verifier.verify(keyframes[query].cloud,
+                                    submap(match, query),
+                                    guesses,
+                                    keyframes[query].path - keyframes[match].path);
+  loop.query = keyframes[query].frame;
+  loop.match = keyframes[match].frame;
+  loop.descriptor_distance = m.distance;
+  loop.yaw_deg = m.yaw * 180.0 / M_PI;
+  return loop;
+}
+
+void
+Mapper::Impl::solve()
+{
+  const auto t = Clock::now();
+  PoseGraphOptions o;
+  o.max_iterations = options.graph_iterations;
+  o.robust_scale = options.robust_scale;
+  o.threads = std::max(1, options.odometry.threads);
+  graph.optimize(o);
+  times.optimisation += msSince(t);
+}
+
+void
+Mapper::optimize()
+{
+  if (impl_->accepted > 0)
+    impl_->solve();
+}
+
+std::size_t
+Mapper::size() const
+{
+  return impl_->odometry.getRecords().size();
+}
+
+std::size_t
+Mapper::numKeyframes() const
+{
+  return impl_->keyframes.size();
+}
+
+PoseVector
+Mapper::getOdometryPoses() const
+{
+  return impl_->odometry.getPoses();
+}
+
+PoseVector
+Mapper::getPoses() const
+{
+  const auto& records = impl_->odometry.getRecords();
+  const auto& keyframes = impl_->keyframes;
+  PoseVector poses;
+  poses.reserve(records.size());
+  std::size_t k = 0;
+  for (const auto& r : records) {
+    while (k + 1 < keyframes.size() && keyframes[k + 1].frame <= r.index)
+      ++k;
+    if (keyframes.empty()) {
+      poses.push_back(r.pose);
+      continue;
+    }
+    poses.push_back(impl_->graph.getPose(k) * keyframes[k].odometry_pose.inverse()
+                    * r.pose);
+  }
+  return poses;
+}
+
+std::vector<std::size_t>
+Mapper::getKeyframeFrames() const
+{
+  std::vector<std::size_t> frames;
+  for (const auto& k : impl_->keyframes)
+    frames.push_back(k.frame);
+  return frames;
+}
+
+const std::vector<LoopRecord>&
+Mapper::getLoops() const
+{
+  return impl_->loops;
+}
+
+std::size_t
+Mapper::numAcceptedLoops() const
+{
+  return impl_->accepted;
+}
+
+std::size_t
+Mapper::numCandidatesOutsideSearchRadius() const
+{
+  return impl_->outside_search_radius;
+}
+
+const MappingTimes&
+Mapper::getTimes() const
+{
+  return impl_->times;
+}
+
+const std::vector<odometry::FrameRecord>&
+Mapper::getRecords() const
+{
+  return impl_->odometry.getRecords();
+}
+
+bool
+Mapper::hasWeights() const
+{
+  return !impl_->keyframes.empty() && impl_->keyframes.front().weights != nullptr;
+}
+
+const MappingOptions&
+Mapper::getOptions() const
+{
+  return impl_->options;
+}
+
+Mapper::MapCloud::Ptr
+Mapper::buildMap(double voxel) const
+{
+  if (!(voxel > 0.0))
+    throw std::invalid_argument("Mapper::buildMap: the voxel size must be > 0");
+  struct Sum {
+    double x = 0, y = 0, z = 0, intensity = 0, weight = 0;
+    std::size_t n = 0;
+  };
+  std::unordered_map<std::uint64_t, Sum> voxels;
+  const double inv = 1.0 / voxel;
+  const auto key = [inv](const Eigen::Vector3d& p) {
+    // 21 bits per axis: +-1,048,576 voxels, 524 km at 0.5 m.
+    const auto cell = [inv](double v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv))
+                                        + (std::int64_t(1) << 20))
+             & ((std::uint64_t(1) << 21) - 1);
+    };
+    return cell(p.x()) | (cell(p.y()) << 21) | (cell(p.z()) << 42);
+  };
+  for (std::size_t k = 0; k < impl_->keyframes.size(); ++k) {
+    const auto& kf = impl_->keyframes[k];
+    const Eigen::Matrix4d& T = impl_->graph.getPose(k);
+    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = T.topRightCorner<3, 1>();
+    for (std::size_t i = 0; i < kf.cloud->size(); ++i) {
+      const auto& p = (*kf.cloud)[i];
+      const Eigen::Vector3d q = R * p.getVector3fMap().cast<double>() + t;
+      if (!q.allFinite())
+        continue;
+      Sum& s = voxels[key(q)];
+      s.x += q.x();
+      s.y += q.y();
+      s.z += q.z();
+      s.intensity += p.intensity;
+      s.weight += kf.weights ? (*kf.weights)[i] : 1.0f;
+      ++s.n;
+    }
+  }
+  MapCloud::Ptr map(new MapCloud);
+  map->reserve(voxels.size());
+  for (const auto& v : voxels) {
+    const Sum& s = v.second;
+    const double n = static_cast<double>(s.n);
+    PointXYZIW p;
+    p.x = static_cast<float>(s.x / n);
+    p.y = static_cast<float>(s.y / n);
+    p.z = static_cast<float>(s.z / n);
+    p.intensity = static_cast<float>(s.intensity / n);
+    p.weight = static_cast<float>(s.weight / n);
+    map->push_back(p);
+  }
+  map->width = static_cast<std::uint32_t>(map->size());
+  map->height = 1;
+  map->is_dense = true;
+  return map;
+}
+
+} // namespace mapping
+} // namespace pcl_wgicp
