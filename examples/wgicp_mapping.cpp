@@ -70,6 +70,10 @@ printHelp(const char* program)
       "(default 10)\n"
       "  -keyframe_distance <m> a new keyframe after this distance (default 1)\n"
       "  -keyframe_angle <deg>  ... or this rotation (default 10)\n"
+      "  -deskew                motion-compensate raw spinning-lidar scans (KITTI "
+      "HDL-64E timing)\n"
+      "  -frame_period <s>      seconds between frames, for -deskew (default: from "
+      "times.txt, else 0.1)\n"
       "  -no_loops              no loop closure\n"
       "  -loop_distance <d>     Scan Context distance of loop candidates (default "
       "0.3)\n"
@@ -240,6 +244,9 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-loop_separation", separation);
     cli::parseArgument(argc, argv, "-max_frames", max_frames);
     cli::parseArgument(argc, argv, "-threads", threads);
+    double frame_period = 0.0;
+    cli::parseArgument(argc, argv, "-frame_period", frame_period);
+    o.deskew = pcl::console::find_switch(argc, argv, "-deskew");
     if (!(map_voxel > 0.0))
       failWith("-map_voxel must be > 0");
     if (max_frames < 0 || threads < 0 || keyframes < 0 || separation < 1)
@@ -264,6 +271,17 @@ main(int argc, char** argv)
       n = std::min<std::size_t>(n, static_cast<std::size_t>(max_frames));
     if (n < 2)
       failWith(sequence.getFolder() + " has fewer than 2 frames");
+    if (frame_period < 0.0 || !std::isfinite(frame_period))
+      failWith("-frame_period must be > 0");
+    if (frame_period == 0.0) { // the median interval of times.txt (0.1 s without)
+      const auto times = pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), n);
+      std::vector<double> dt;
+      for (std::size_t i = 1; i < times.size(); ++i)
+        dt.push_back(times[i] - times[i - 1]);
+      std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+      frame_period = dt[dt.size() / 2] > 0.0 ? dt[dt.size() / 2] : 0.1;
+    }
+    o.frame_period = frame_period;
     if (poses_path.empty())
       for (const fs::path& dir :
            { fs::path(folder), fs::path(sequence.getFolder()).parent_path() })
@@ -290,18 +308,22 @@ main(int argc, char** argv)
                  sequence.size());
     report.print("reference poses: %s\n",
                  poses_path.empty() ? "none" : poses_path.c_str());
-    report.print("voxel %.2f m, %s, keyframes %d (every %.1f m / %.0f deg), loops %s, "
-                 "%s\n",
-                 o.voxel_size,
-                 keyframes > 0 ? "scan-to-map" : "frame-to-frame",
-                 keyframes,
-                 o.keyframe_distance,
-                 o.keyframe_angle_deg,
-                 options.loops.enabled ? "on" : "off",
-                 model.empty() ? "no weights"
-                               : ("model " + model + ", rejection "
-                                  + std::to_string(o.rejection_ratio))
-                                     .c_str());
+    report.print(
+        "voxel %.2f m, %s, %s, keyframes %d (every %.1f m / %.0f deg), loops "
+        "%s, %s\n",
+        o.voxel_size,
+        o.deskew ? ("deskewed (frames " + std::to_string(o.frame_period) + " s apart)")
+                       .c_str()
+                 : "not deskewed",
+        keyframes > 0 ? "scan-to-map" : "frame-to-frame",
+        keyframes,
+        o.keyframe_distance,
+        o.keyframe_angle_deg,
+        options.loops.enabled ? "on" : "off",
+        model.empty()
+            ? "no weights"
+            : ("model " + model + ", rejection " + std::to_string(o.rejection_ratio))
+                  .c_str());
 
     double ms_load = 0.0;
     const auto start = Clock::now();

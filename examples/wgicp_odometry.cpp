@@ -87,6 +87,9 @@ printHelp(const char* program)
       "                        (default: poses.txt or poses_reference.txt beside the "
       "frames)\n"
       "  -max_frames <n>       use only the first n frames\n"
+      "  -deskew               motion-compensate raw spinning-lidar scans (KITTI "
+      "HDL-64E timing)\n"
+      "  -frame_period <s>     seconds between frames, for -deskew (default 0.1)\n"
       "  -compare              also run pcl::GeneralizedIterativeClosestPoint (and, "
       "with -model,\n"
       "                        our registration without weights) on the same frames\n"
@@ -117,9 +120,13 @@ makeOdometry(pcl_wgicp::odometry::RegistrationMethod method,
              double rejection,
              int kd,
              double max_corr,
-             int threads)
+             int threads,
+             double deskew_period)
 {
   pcl_wgicp::odometry::OdometryOptions o;
+  o.deskew = deskew_period > 0.0;
+  if (o.deskew)
+    o.frame_period = deskew_period;
   o.method = method;
   o.voxel_size = voxel;
   o.model = model;
@@ -256,6 +263,12 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-model", model);
     cli::parseArgument(argc, argv, "-poses", poses_path);
     cli::parseArgument(argc, argv, "-out", out);
+    double frame_period = 0.1;
+    cli::parseArgument(argc, argv, "-frame_period", frame_period);
+    if (!(frame_period > 0.0 && frame_period < 10.0))
+      failWith("-frame_period must be in (0, 10) s");
+    const double deskew_period
+        = pcl::console::find_switch(argc, argv, "-deskew") ? frame_period : 0.0;
     const bool compare = pcl::console::find_switch(argc, argv, "-compare");
     if (!(voxel > 0.0 && voxel <= 10.0))
       failWith("-voxel must be in (0, 10] m");
@@ -309,22 +322,33 @@ main(int argc, char** argv)
                                      rejection,
                                      kd,
                                      max_corr,
-                                     threads),
+                                     threads,
+                                     deskew_period),
                         {} });
     if (compare) {
-      methods.push_back(
-          { "pcl_gicp",
-            { 220, 40, 40 },
-            makeOdometry(
-                RegistrationMethod::PCL_GICP, "", voxel, 0.0, kd, max_corr, threads),
-            {} });
+      methods.push_back({ "pcl_gicp",
+                          { 220, 40, 40 },
+                          makeOdometry(RegistrationMethod::PCL_GICP,
+                                       "",
+                                       voxel,
+                                       0.0,
+                                       kd,
+                                       max_corr,
+                                       threads,
+                                       deskew_period),
+                          {} });
       if (!model.empty())
-        methods.push_back(
-            { "wgicp_unweighted",
-              { 20, 170, 60 },
-              makeOdometry(
-                  RegistrationMethod::WGICP, "", voxel, 0.0, kd, max_corr, threads),
-              {} });
+        methods.push_back({ "wgicp_unweighted",
+                            { 20, 170, 60 },
+                            makeOdometry(RegistrationMethod::WGICP,
+                                         "",
+                                         voxel,
+                                         0.0,
+                                         kd,
+                                         max_corr,
+                                         threads,
+                                         deskew_period),
+                            {} });
     }
     std::printf("sequence: %s (%zu of %zu frames, %s)\n",
                 sequence.getFolder().c_str(),

@@ -1,11 +1,14 @@
 // Mapping on a simulated loop with exact poses: scan-to-map odometry and its keyframes,
+// deskewed scan-to-map odometry on the real drive against its reference poses,
 // loop verification (a true revisit accepted with the right pose, wrong places
 // refused), the whole mapper closing the loop, the global map, and wgicp_mapping end to
 // end.
 #include "example_runner.h"
+#include "test_data.h"
 
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/mapping/mapper.h>
 #include <pcl_wgicp/sim/lidar_simulator.h>
 
@@ -165,6 +168,44 @@ TEST(ScanToMapOdometry, RefusesBadOptions)
   o.local_map_keyframes = 5;
   o.keyframe_distance = std::nan("");
   EXPECT_THROW(odometry::Odometry<pcl::PointXYZI>{ o }, odometry::OdometryError);
+}
+
+// The real drive (raw HDL-64E scans, every second frame: 0.2 s apart): deskewing cuts
+// the drift of frame-to-frame and scan-to-map odometry, and scan-to-map on deskewed
+// scans drifts less than frame-to-frame on raw scans (figures in docs/MAPPING.md).
+TEST(ScanToMapOdometry, DeskewedDriftsLessOnTheRealDrive)
+{
+  PCL_WGICP_REQUIRE_DATA("kitti_raw_0005_even/poses_reference.txt");
+  const io::LidarSequence sequence(pcl_wgicp_test::dataPath("kitti_raw_0005_even"));
+  PoseVector reference = loadKittiPoses(
+      pcl_wgicp_test::dataPath("kitti_raw_0005_even/poses_reference.txt"));
+  std::vector<CloudI::Ptr> scans;
+  for (std::size_t i = 0; i < sequence.size(); ++i)
+    scans.push_back(sequence.load(i));
+  reference.resize(scans.size());
+  auto drift = [&](int keyframes, bool deskew) {
+    odometry::OdometryOptions o;
+    o.threads = 2;
+    o.local_map_keyframes = keyframes;
+    o.deskew = deskew;
+    o.frame_period = 0.2;
+    odometry::Odometry<pcl::PointXYZI> odometry(o);
+    for (const auto& scan : scans)
+      odometry.addFrame(scan);
+    return computeSegmentDrift(reference, odometry.getPoses(), shortSegmentLengths())
+        .translation_percent;
+  };
+  const double f2f_raw = drift(0, false), f2f_deskewed = drift(0, true);
+  const double s2m_raw = drift(10, false), s2m_deskewed = drift(10, true);
+  std::printf("t_rel 5-50 m: frame-to-frame %.3f %% raw, %.3f %% deskewed; scan-to-map "
+              "%.3f %% raw, %.3f %% deskewed\n",
+              f2f_raw,
+              f2f_deskewed,
+              s2m_raw,
+              s2m_deskewed);
+  EXPECT_LT(f2f_deskewed, 0.75 * f2f_raw);
+  EXPECT_LT(s2m_deskewed, 0.5 * s2m_raw);
+  EXPECT_LT(s2m_deskewed, 0.7 * f2f_raw);
 }
 
 TEST(LoopVerifier, AcceptsTheRevisitWithTheRightPose)

@@ -55,13 +55,14 @@ checkOptions(const OdometryOptions& o)
       || !(o.max_correspondence_distance > 0.0)
       || !(o.rejection_ratio >= 0.0 && o.rejection_ratio < 1.0) || o.threads < 0
       || o.local_map_keyframes < 0 || !(o.keyframe_distance >= 0.0)
-      || !(o.keyframe_angle_deg >= 0.0))
+      || !(o.keyframe_angle_deg >= 0.0) || !(o.frame_period > 0.0)
+      || !(o.sweep.period > 0.0))
     throw OdometryError(
         "OdometryOptions: voxel_size >= 0, covariance_neighbours >= 3, "
         "soft_correspondences >= 1, soft_scale > 0, "
         "max_correspondence_distance > 0, rejection_ratio in [0, 1), "
-        "threads >= 0, local_map_keyframes >= 0, keyframe_distance >= 0 and "
-        "keyframe_angle_deg >= 0 are required");
+        "threads >= 0, local_map_keyframes >= 0, keyframe_distance >= 0, "
+        "keyframe_angle_deg >= 0 and sweep and frame periods > 0 are required");
   if (o.method == RegistrationMethod::PCL_GICP && !o.model.empty())
     throw OdometryError(
         "OdometryOptions: pcl::GeneralizedIterativeClosestPoint takes no "
@@ -182,13 +183,25 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan, StageTim
   if (!scan)
     throw OdometryError("frame " + std::to_string(records_.size()) + ": no cloud");
   Frame frame;
-  // Stage 1, deskewing with impl_->velocity, goes here.
-  // Stage 2: downsample.
+  // Stage 1: deskew with the constant-velocity motion (from the second registered
+  // frame on: the first motion estimate comes with frame 1).
   auto t = Clock::now();
+  typename Cloud::ConstPtr input = scan;
+  if (options_.deskew && records_.size() >= 2) {
+    const core::SweepMotion motion(
+        impl_->velocity, options_.frame_period, options_.sweep);
+    typename Cloud::Ptr deskewed(new Cloud(*scan));
+    for (auto& p : *deskewed)
+      motion.apply(p.x, p.y, p.z);
+    input = deskewed;
+    ms.deskew = msSince(t);
+  }
+  // Stage 2: downsample.
+  t = Clock::now();
   if (options_.voxel_size > 0.0) {
-    frame.cloud = common::voxelDownsample<PointT>(scan, options_.voxel_size);
+    frame.cloud = common::voxelDownsample<PointT>(input, options_.voxel_size);
   } else
-    frame.cloud = scan;
+    frame.cloud = input;
   ms.downsample = msSince(t);
   if (frame.cloud->size() < options_.min_points)
     throw OdometryError("only " + std::to_string(frame.cloud->size())

@@ -2,8 +2,9 @@
  * Lidar odometry, frame-to-frame or scan-to-map: a frame in, its pose out.
  *
  * Every frame goes through the same stage sequence (Odometry::addFrame):
- *   1. deskew         (not yet: motion compensation with the velocity belongs here,
- *                      before the downsampling)
+ *   1. deskew         optional (OdometryOptions::deskew): every point moved to the
+ *                      scan's reference time with the constant-velocity motion
+ *                      (core/deskew.h), before the downsampling
  *   2. downsample     voxel grid (OdometryOptions::voxel_size)
  *   3. weights        optional PointWeightEstimation: covariances and per-point weights
  *   4. guess          constant velocity: the previous frame's relative motion
@@ -24,6 +25,7 @@
  */
 #pragma once
 
+#include <pcl_wgicp/core/deskew.h>
 #include <pcl_wgicp/core/types.h>
 #include <pcl_wgicp/io/sequence.h>
 
@@ -91,6 +93,16 @@ struct OdometryOptions {
   double keyframe_distance = 1.0;
   /** \brief The keyframe rotation threshold, degrees. Default 10. */
   double keyframe_angle_deg = 10.0;
+  /** \brief Deskew raw spinning-lidar scans (stage 1) with the previous frame's motion
+   * (the constant-velocity guess); the first two frames are left as they are. Only for
+   * scans that are distorted: simulated scans are instantaneous. Default false. */
+  bool deskew = false;
+  /** \brief The lidar's timing for deskewing (default: KITTI's HDL-64E, 0.1 s,
+   * clockwise from the back, reference when facing forward). */
+  core::SweepModel sweep;
+  /** \brief Seconds between consecutive frames' reference times (deskewing).
+   * Default 0.1. */
+  double frame_period = 0.1;
 };
 
 /** \brief A frame ready for registration (stages 1-3 done). */
@@ -109,6 +121,7 @@ template <typename PointT> struct PreparedFrame {
 
 /** \brief Milliseconds spent in each stage of one frame. */
 struct StageTimes {
+  double deskew = 0.0;         ///< motion compensation
   double downsample = 0.0;     ///< voxel grid
   double neighbourhoods = 0.0; ///< neighbourhoods and covariances, when timed apart
   double network = 0.0;        ///< weight estimation (PointWeightEstimation: with its
