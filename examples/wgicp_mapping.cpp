@@ -15,6 +15,7 @@
 #include "cli_args.h"
 
 #include <pcl_wgicp/eval/odometry_metrics.h>
+#include <pcl_wgicp/io/plot_figure.h>
 #include <pcl_wgicp/io/plot_xy.h>
 #include <pcl_wgicp/io/pose_formats.h>
 #include <pcl_wgicp/io/sequence.h>
@@ -34,6 +35,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -147,8 +149,10 @@ writeAtomically(const fs::path& path, Write write)
     failWith(path.string() + ": cannot write (" + ec.message() + ")");
 }
 
-/** map.png: the map's points from above (grey), the trajectories and the accepted
- * loops. */
+/** map.png: the map's points from above (grey: above the ground, within 40 m of the
+ * trajectory), the trajectories and the accepted loops; with reference poses, a second
+ * panel with each frame's position error against the distance travelled, before and
+ * after loop closure. */
 void
 drawMap(const std::string& path,
         const pcl_wgicp::mapping::Mapper::MapCloud& map,
@@ -161,16 +165,40 @@ drawMap(const std::string& path,
   plot::XyPlot top;
   top.setLabels("Map and trajectories, top view", "x (m)", "y (m)");
   top.setEqualAspect(true, "m");
-  // The map: points between 1 m below and 3 m above the sensor's height at most
-  // 80 000 of them, evenly thinned.
-  plot::PlotSeries points{
-    "map points", {}, {}, plot::Colour{ 0.62, 0.62, 0.62 }, 0.0
+  // The map: points higher than 1.2 m below the sensor of the nearest frame (walls,
+  // poles, cars; not the road) within 40 m of the trajectory, at most 120 000, evenly
+  // thinned.
+  const double cell = 10.0;
+  std::unordered_map<long long, double> near; // 10 m cell -> lowest allowed z
+  auto cellKey = [cell](double x, double y) {
+    return (static_cast<long long>(std::floor(x / cell)) << 32)
+           ^ (static_cast<long long>(std::floor(y / cell)) & 0xffffffffLL);
   };
-  points.marker_radius = 0.6;
-  const std::size_t stride = std::max<std::size_t>(1, map.size() / 80000);
-  for (std::size_t i = 0; i < map.size(); i += stride) {
-    points.x.push_back(map[i].x);
-    points.y.push_back(map[i].y);
+  for (const Eigen::Matrix4d& T : after)
+    for (int dx = -4; dx <= 4; ++dx)
+      for (int dy = -4; dy <= 4; ++dy) {
+        const long long key = cellKey(T(0, 3) + dx * cell, T(1, 3) + dy * cell);
+        const double floor_z = T(2, 3) - 1.2;
+        auto it = near.find(key);
+        if (it == near.end())
+          near.emplace(key, floor_z);
+        else
+          it->second = std::min(it->second, floor_z);
+      }
+  plot::PlotSeries points{
+    "map (above the ground)", {}, {}, plot::Colour{ 0.35, 0.35, 0.35 }, 0.0
+  };
+  points.marker_radius = 0.7;
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const auto it = near.find(cellKey(map[i].x, map[i].y));
+    if (it != near.end() && map[i].z > it->second)
+      kept.push_back(i);
+  }
+  const std::size_t stride = std::max<std::size_t>(1, kept.size() / 120000);
+  for (std::size_t j = 0; j < kept.size(); j += stride) {
+    points.x.push_back(map[kept[j]].x);
+    points.y.push_back(map[kept[j]].y);
   }
   top.addSeries(points);
   auto series = [](const std::string& name,
@@ -205,7 +233,37 @@ drawMap(const std::string& path,
     first = false;
   }
   top.addMarker(0.0, 0.0, "start");
-  top.save(path, 1000, 860);
+  if (!reference) {
+    top.save(path, 1000, 860);
+    return;
+  }
+  plot::XyPlot error;
+  error.setLabels("Position error per frame", "distance travelled (m)", "error (m)");
+  error.setIncludeZeroY(true);
+  std::vector<double> distance{ 0.0 };
+  for (std::size_t i = 1; i < reference->size(); ++i)
+    distance.push_back(distance.back()
+                       + ((*reference)[i].topRightCorner<3, 1>()
+                          - (*reference)[i - 1].topRightCorner<3, 1>())
+                             .norm());
+  auto errors = [&](const std::string& name,
+                    const pcl_wgicp::PoseVector& poses,
+                    const plot::Colour& c,
+                    bool dashed) {
+    plot::PlotSeries s{ name, distance, {}, c, 1.8 };
+    s.dashed = dashed;
+    for (std::size_t i = 0; i < poses.size() && i < reference->size(); ++i)
+      s.y.push_back(
+          (poses[i].topRightCorner<3, 1>() - (*reference)[i].topRightCorner<3, 1>())
+              .norm());
+    s.x.resize(s.y.size());
+    return s;
+  };
+  error.addSeries(
+      errors("before loop closure", before, plot::Colour{ 0.85, 0.33, 0.10 }, true));
+  error.addSeries(
+      errors("after loop closure", after, plot::Colour{ 0.0, 0.45, 0.74 }, false));
+  plot::saveFigure(path, { &top, &error }, { 1000, 640 }, 860);
 }
 
 } // namespace
