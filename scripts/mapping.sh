@@ -54,7 +54,7 @@ for s in "${sequences[@]}"; do
   run "sim${s}_frame_to_frame" "$seq" -keyframes 0 -no_loops
   run "sim${s}_scan_to_map" "$seq" -no_loops
   run "sim${s}_loops" "$seq"
-  run "sim${s}_loops_weights" "$seq" -model wgicp_default -rejection 0.25
+  run "sim${s}_loops_weights" "$seq" -model wgicp_default.wgnn -rejection 0.25
 done
 
 raw="$DATA/kitti_raw_0005_even"
@@ -63,7 +63,7 @@ run real_scan_to_map "$raw" -no_loops
 run real_frame_to_frame_deskewed "$raw" -keyframes 0 -no_loops -deskew -frame_period 0.2
 run real_scan_to_map_deskewed "$raw" -no_loops -deskew -frame_period 0.2
 run real_scan_to_map_deskewed_weights "$raw" -no_loops -deskew -frame_period 0.2 \
-  -model wgicp_default -rejection 0.25
+  -model wgicp_default.wgnn -rejection 0.25
 if /usr/bin/python3 -c "import numpy" 2> /dev/null; then
   reference="$raw/poses_reference.txt"
   {

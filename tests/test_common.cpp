@@ -4,6 +4,7 @@
 #include <pcl_wgicp/common/parallel.h>
 #include <pcl_wgicp/common/spare_buffers.h>
 #include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/common/voxel_centroids.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/angles.h>
 
@@ -126,6 +127,34 @@ TEST(Common, VoxelDownsampleAveragesOneVoxel)
     found_centroid = found_centroid || std::abs(p.x - 0.2f) < 1e-6f;
   EXPECT_TRUE(found_centroid);
   EXPECT_EQ(cloud->size(), 3u); // input untouched
+}
+
+TEST(Common, VoxelCentroidsAverageWeightsPerVoxel)
+{
+  common::VoxelCentroids voxels(0.5);
+  voxels.add(Eigen::Vector3d(0.1, 0.1, 0.1), 10.0f, 0.2f);
+  voxels.add(Eigen::Vector3d(0.3, 0.4, 0.2), 20.0f, 0.6f); // same voxel
+  voxels.add(Eigen::Vector3d(-0.1, 0.1, 0.1), 5.0f, 1.0f); // the next one in -x
+  voxels.add(Eigen::Vector3d(std::nan(""), 0.0, 0.0));     // skipped
+  voxels.add(Eigen::Vector3d(1000.2, -2000.2, 3.3), 1.0f, 0.5f);
+  ASSERT_EQ(voxels.size(), 3u);
+  int seen = 0;
+  for (const auto& c : voxels.centroids()) {
+    if (c.position.x() > 0.0 && c.position.x() < 1.0) {
+      EXPECT_LT((c.position - Eigen::Vector3d(0.2, 0.25, 0.15)).norm(), 1e-12);
+      EXPECT_FLOAT_EQ(c.intensity, 15.0f);
+      EXPECT_FLOAT_EQ(c.weight, 0.4f);
+      ++seen;
+    } else if (c.position.x() < 0.0) {
+      EXPECT_FLOAT_EQ(c.weight, 1.0f);
+      ++seen;
+    } else {
+      EXPECT_LT((c.position - Eigen::Vector3d(1000.2, -2000.2, 3.3)).norm(), 1e-9);
+      ++seen;
+    }
+  }
+  EXPECT_EQ(seen, 3);
+  EXPECT_THROW(common::VoxelCentroids(0.0), std::invalid_argument);
 }
 
 TEST(Common, VoxelDownsampleWithoutLeafCopies)

@@ -160,6 +160,28 @@ TEST(ScanToMapOdometry, FollowsTheLoopAndSelectsKeyframesByDistance)
   EXPECT_EQ(odometry.getLastFrame().cloud->size(), records.back().points);
 }
 
+// Scan-to-map with learned weights and half the points rejected (in the scan and in the
+// local map, which carries the keyframes' mean weights per voxel) still follows the
+// loop.
+TEST(ScanToMapOdometry, WeightedWithRejectionFollowsTheLoop)
+{
+  odometry::OdometryOptions o;
+  o.threads = 2;
+  o.local_map_keyframes = 8;
+  o.model = "wgicp_default.wgnn";
+  o.rejection_ratio = 0.5;
+  odometry::Odometry<pcl::PointXYZI> odometry(o);
+  for (std::size_t i = 0; i < 40; ++i)
+    odometry.addFrame(loop().scans[i]);
+  ASSERT_TRUE(odometry.getLastFrame().weights);
+  PoseVector truth(loop().truth.begin(), loop().truth.begin() + 40);
+  const auto rpe = computeRelativePoseErrors(truth, odometry.getPoses());
+  EXPECT_LT(summarizeErrors(rpe.translation_m).mean, 0.03);
+  EXPECT_LT(translationError(truth.back(), odometry.getPoses().back()), 0.4);
+  for (const auto& r : odometry.getRecords())
+    EXPECT_TRUE(r.converged) << "frame " << r.index;
+}
+
 TEST(ScanToMapOdometry, RefusesBadOptions)
 {
   odometry::OdometryOptions o;

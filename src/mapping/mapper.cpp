@@ -2,6 +2,7 @@
 
 #include <pcl_wgicp/mapping/mapper.h>
 
+#include <pcl_wgicp/common/voxel_centroids.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/mapping/pose_graph.h>
 
@@ -14,7 +15,6 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
-#include <unordered_map>
 
 namespace pcl_wgicp
 {
@@ -372,21 +372,7 @@ Mapper::buildMap(double voxel) const
 {
   if (!(voxel > 0.0))
     throw std::invalid_argument("Mapper::buildMap: the voxel size must be > 0");
-  struct Sum {
-    double x = 0, y = 0, z = 0, intensity = 0, weight = 0;
-    std::size_t n = 0;
-  };
-  std::unordered_map<std::uint64_t, Sum> voxels;
-  const double inv = 1.0 / voxel;
-  const auto key = [inv](const Eigen::Vector3d& p) {
-    // 21 bits per axis: +-1,048,576 voxels, 524 km at 0.5 m.
-    const auto cell = [inv](double v) {
-      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv))
-                                        + (std::int64_t(1) << 20))
-             & ((std::uint64_t(1) << 21) - 1);
-    };
-    return cell(p.x()) | (cell(p.y()) << 21) | (cell(p.z()) << 42);
-  };
+  common::VoxelCentroids voxels(voxel);
   for (std::size_t k = 0; k < impl_->keyframes.size(); ++k) {
     const auto& kf = impl_->keyframes[k];
     const Eigen::Matrix4d& T = impl_->graph.getPose(k);
@@ -394,29 +380,20 @@ Mapper::buildMap(double voxel) const
     const Eigen::Vector3d t = T.topRightCorner<3, 1>();
     for (std::size_t i = 0; i < kf.cloud->size(); ++i) {
       const auto& p = (*kf.cloud)[i];
-      const Eigen::Vector3d q = R * p.getVector3fMap().cast<double>() + t;
-      if (!q.allFinite())
-        continue;
-      Sum& s = voxels[key(q)];
-      s.x += q.x();
-      s.y += q.y();
-      s.z += q.z();
-      s.intensity += p.intensity;
-      s.weight += kf.weights ? (*kf.weights)[i] : 1.0f;
-      ++s.n;
+      voxels.add(R * p.getVector3fMap().cast<double>() + t,
+                 p.intensity,
+                 kf.weights ? (*kf.weights)[i] : 1.0f);
     }
   }
   MapCloud::Ptr map(new MapCloud);
   map->reserve(voxels.size());
-  for (const auto& v : voxels) {
-    const Sum& s = v.second;
-    const double n = static_cast<double>(s.n);
+  for (const auto& c : voxels.centroids()) {
     PointXYZIW p;
-    p.x = static_cast<float>(s.x / n);
-    p.y = static_cast<float>(s.y / n);
-    p.z = static_cast<float>(s.z / n);
-    p.intensity = static_cast<float>(s.intensity / n);
-    p.weight = static_cast<float>(s.weight / n);
+    p.x = static_cast<float>(c.position.x());
+    p.y = static_cast<float>(c.position.y());
+    p.z = static_cast<float>(c.position.z());
+    p.intensity = c.intensity;
+    p.weight = c.weight;
     map->push_back(p);
   }
   map->width = static_cast<std::uint32_t>(map->size());

@@ -6,19 +6,20 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
+#include <pcl_wgicp/common/voxel_centroids.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
-#include <pcl/common/transforms.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/registration/gicp.h>
 
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <type_traits>
 #include <utility>
 
 namespace pcl_wgicp
@@ -30,6 +31,14 @@ namespace
 {
 
 using Clock = std::chrono::steady_clock;
+
+/** Whether a point type has an intensity field. */
+template <typename P, typename = void> struct HasIntensity : std::false_type {
+};
+template <typename P>
+struct HasIntensity<P, std::void_t<decltype(std::declval<P&>().intensity)>>
+    : std::true_type {
+};
 
 double
 msSince(Clock::time_point start)
@@ -85,6 +94,7 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
    * the local map built from them, in frame 0's coordinates. */
   struct Keyframe {
     typename Cloud::ConstPtr cloud;
+    std::shared_ptr<const std::vector<float>> weights; ///< null: unweighted
     Eigen::Matrix4d pose;
   };
   std::deque<Keyframe> keyframes;
@@ -345,24 +355,55 @@ Odometry<PointT, Scalar>::updateLocalMap(const Frame& frame,
 {
   auto& keyframes = impl_->keyframes;
   const auto t = Clock::now();
-  keyframes.push_back({ frame.cloud, pose });
+  keyframes.push_back({ frame.cloud, frame.weights, pose });
   while (keyframes.size() > static_cast<std::size_t>(options_.local_map_keyframes))
     keyframes.pop_front();
+  // The keyframes in frame 0's coordinates, one centroid per voxel with the mean weight
+  // (rejection then drops the map's lowest-weighted points, as it drops the previous
+  // frame's frame-to-frame), or, without downsampling, all their points.
   typename Cloud::Ptr map(new Cloud);
-  Cloud moved;
+  std::vector<float> weights;
+  const bool weighted = frame.weights != nullptr;
+  auto append = [&](const Eigen::Vector3d& q, float intensity, float weight) {
+    PointT p;
+    p.x = static_cast<float>(q.x());
+    p.y = static_cast<float>(q.y());
+    p.z = static_cast<float>(q.z());
+    if constexpr (HasIntensity<PointT>::value)
+      p.intensity = intensity;
+    map->push_back(p);
+    if (weighted)
+      weights.push_back(weight);
+  };
+  common::VoxelCentroids voxels(options_.voxel_size > 0.0 ? options_.voxel_size : 1.0);
   for (const auto& k : keyframes) {
-    pcl::transformPointCloud(*k.cloud, moved, k.pose.template cast<float>());
-    *map += moved;
+    const Eigen::Matrix3d R = k.pose.template topLeftCorner<3, 3>();
+    const Eigen::Vector3d tr = k.pose.template topRightCorner<3, 1>();
+    for (std::size_t i = 0; i < k.cloud->size(); ++i) {
+      const PointT& p = (*k.cloud)[i];
+      float intensity = 0.0f;
+      if constexpr (HasIntensity<PointT>::value)
+        intensity = p.intensity;
+      const float weight = k.weights ? (*k.weights)[i] : 1.0f;
+      const Eigen::Vector3d q = R * p.getVector3fMap().template cast<double>() + tr;
+      if (options_.voxel_size > 0.0)
+        voxels.add(q, intensity, weight);
+      else if (q.allFinite())
+        append(q, intensity, weight);
+    }
   }
-  if (options_.voxel_size > 0.0 && keyframes.size() > 1)
-    map = common::voxelDownsample<PointT>(map, options_.voxel_size);
+  for (const auto& c : voxels.centroids())
+    append(c.position, c.intensity, c.weight);
   impl_->map = map;
   if (impl_->pcl_gicp) {
     impl_->pcl_gicp->setInputTarget(map);
   } else {
     auto& reg = impl_->wgicp;
-    reg.clearTargetWeights();
     reg.setInputTarget(map); // its covariances are computed at the next alignment
+    if (weighted)
+      reg.setTargetWeights(std::move(weights));
+    else
+      reg.clearTargetWeights();
   }
   ms.map = msSince(t);
 }
