@@ -82,6 +82,9 @@ printHelp(const char* program)
       "  -loop_overlap <f>      minimum inlier fraction of a loop (default 0.6)\n"
       "  -loop_separation <n>   minimum frames between the two ends of a loop "
       "(default 50)\n"
+      "  -information_scale <s> edge information = s × the registration's Hessian "
+      "(default 0.1)\n"
+      "  -robust_scale <s>      Cauchy scale of loop edges, whitened (default 1)\n"
       "  -poses <file>          reference poses (KITTI format, lidar coordinates); "
       "default:\n"
       "                         poses.txt or poses_reference.txt beside the frames\n"
@@ -300,6 +303,8 @@ main(int argc, char** argv)
         argc, argv, "-loop_distance", options.loops.max_descriptor_distance);
     cli::parseArgument(argc, argv, "-loop_overlap", options.loops.min_overlap);
     cli::parseArgument(argc, argv, "-loop_separation", separation);
+    cli::parseArgument(argc, argv, "-information_scale", options.information_scale);
+    cli::parseArgument(argc, argv, "-robust_scale", options.robust_scale);
     cli::parseArgument(argc, argv, "-max_frames", max_frames);
     cli::parseArgument(argc, argv, "-threads", threads);
     double frame_period = 0.0;
@@ -449,6 +454,12 @@ main(int argc, char** argv)
         = (before.back().topRightCorner<3, 1>() - after.back().topRightCorner<3, 1>())
               .norm();
     report.print("loop closure moved the last pose by %.2f m\n", end_gap);
+    const auto residuals = mapper.getGraphResiduals();
+    report.print(
+        "pose graph: median whitened residual %.2f (odometry edges), %.2f (loop "
+        "edges)\n",
+        residuals.odometry_median,
+        residuals.loop_median);
     if (reference) {
       auto drift = [&](const pcl_wgicp::PoseVector& poses) {
         pcl_wgicp::DriftMetrics d = pcl_wgicp::computeKittiDrift(*reference, poses);

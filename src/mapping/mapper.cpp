@@ -65,7 +65,8 @@ checkOptions(const MappingOptions& o)
 {
   if (o.odometry.method != odometry::RegistrationMethod::WGICP)
     throw std::invalid_argument("MappingOptions: the mapping runs on WGICP");
-  if (!(o.information_scale > 0.0) || !(o.robust_scale > 0.0) || o.graph_iterations < 1)
+  if (!(o.information_scale > 0.0) || !(o.robust_scale > 0.0) || o.graph_iterations < 1
+      || !(o.solve_correction >= 0.0))
     throw std::invalid_argument("MappingOptions: information and robust scales > 0 "
                                 "and graph iterations >= 1 are required");
 }
@@ -94,6 +95,8 @@ struct Mapper::Impl {
   std::vector<Keyframe> keyframes;
   std::vector<LoopRecord> loops;
   std::size_t accepted = 0;
+  std::size_t unsolved = 0;  ///< accepted loops not yet in a solve
+  std::size_t solved_at = 0; ///< the newest keyframe at the last solve
   std::size_t outside_search_radius = 0;
   MappingTimes times;
   /** The loop verification (its own registration: the odometry's keeps its map). */
@@ -210,7 +213,12 @@ Mapper::Impl::addKeyframe(const odometry::FrameRecord& record)
     edge.robust = true;
     graph.addEdge(edge);
     ++accepted;
-    solve();
+    ++unsolved;
+    // Solve now when the loop moves the keyframe noticeably or enough keyframes passed
+    // since the last solve; the rest waits for the next loop or optimize().
+    if (loop.correction > options.solve_correction
+        || id >= solved_at + options.solve_interval)
+      solve();
     break; // one loop per keyframe is enough; the next keyframes add more
   }
 }
@@ -267,13 +275,15 @@ Mapper::Impl::solve()
   o.robust_scale = options.robust_scale;
   o.threads = std::max(1, options.odometry.threads);
   graph.optimize(o);
+  unsolved = 0;
+  solved_at = keyframes.empty() ? 0 : keyframes.size() - 1;
   times.optimisation += msSince(t);
 }
 
 void
 Mapper::optimize()
 {
-  if (impl_->accepted > 0)
+  if (impl_->unsolved > 0)
     impl_->solve();
 }
 
@@ -341,6 +351,32 @@ std::size_t
 Mapper::numCandidatesOutsideSearchRadius() const
 {
   return impl_->outside_search_radius;
+}
+
+GraphResiduals
+Mapper::getGraphResiduals() const
+{
+  std::vector<double> odometry, loops;
+  const PoseGraph& graph = impl_->graph;
+  for (const PoseGraphEdge& e : graph.getEdges()) {
+    const Eigen::Matrix4d E = graph.getPose(e.from).inverse() * graph.getPose(e.to);
+    const Eigen::Matrix3d D
+        = E.topLeftCorner<3, 3>() * e.measurement.topLeftCorner<3, 3>().transpose();
+    Eigen::Quaterniond q(D);
+    if (q.w() < 0.0)
+      q.coeffs() = -q.coeffs();
+    core::Vector6d r;
+    r.head<3>() = 2.0 * q.vec();
+    r.tail<3>() = E.topRightCorner<3, 1>() - D * e.measurement.topRightCorner<3, 1>();
+    (e.robust ? loops : odometry).push_back(std::sqrt(r.dot(e.information * r)));
+  }
+  auto median = [](std::vector<double>& v) {
+    if (v.empty())
+      return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  return { median(odometry), median(loops) };
 }
 
 const MappingTimes&

@@ -64,15 +64,22 @@ struct MappingOptions {
   odometry::OdometryOptions odometry;
   /** \brief Loop closure. */
   LoopClosureOptions loops;
-  /** \brief Edge information = information_scale × the registration's final Hessian
-   * (the Hessian treats every point as independent, which makes it far too
-   * confident; the scale brings whitened residuals of true edges near 1, which the
-   * robust loss's scale assumes). Default 0.01. */
-  double information_scale = 0.01;
+  /** \brief Edge information = information_scale × the registration's final Hessian.
+   * The Hessian's scale is that of the normalised covariances (ARCHITECTURE.md §4), not
+   * of metres; 0.1 puts the median whitened residual of true loop edges near 0.35 on
+   * the simulated KITTI 06 loop (docs/MAPPING.md), inside the robust loss's quadratic
+   * part, so true loops count fully and a loop several times less consistent is
+   * discounted. Default 0.1. */
+  double information_scale = 0.1;
   /** \brief Cauchy scale of loop edges on the whitened residual. Default 1. */
   double robust_scale = 1.0;
   /** \brief Pose-graph solver iterations. Default 50. */
   int graph_iterations = 50;
+  /** \brief An accepted loop triggers a solve when it moves its keyframe by more than
+   * this (metres), or when solve_interval keyframes passed since the last solve; other
+   * loops wait for the next solve (or optimize()). Defaults 0.25 m and 10. */
+  double solve_correction = 0.25;
+  std::size_t solve_interval = 10;
 };
 
 /** \brief Milliseconds spent per stage, summed over all frames. */
@@ -81,6 +88,15 @@ struct MappingTimes {
   double descriptor = 0.0;   ///< Scan Context and the database query
   double verification = 0.0; ///< loop registrations and acceptance tests
   double optimisation = 0.0; ///< pose graph solves
+};
+
+/** \brief How well the solved graph's edges agree with their measurements: the
+ * whitened residual sqrt(rᵀ I r) of each edge (r as in mapping/pose_graph.h), median
+ * per kind. Values near 1 mean the information scale matches the edges' real scatter.
+ */
+struct GraphResiduals {
+  double odometry_median = 0.0; ///< consecutive keyframes
+  double loop_median = 0.0;     ///< accepted loops (0 without)
 };
 
 /** \brief Scan-to-map odometry, loop closure and a pose graph; see the file comment. */
@@ -128,6 +144,9 @@ public:
   /** \brief Descriptor candidates not verified because the current estimate puts them
    * too far away (LoopClosureOptions::max_search_radius). */
   std::size_t numCandidatesOutsideSearchRadius() const;
+
+  /** \brief The whitened residuals of the graph's edges at the current poses. */
+  GraphResiduals getGraphResiduals() const;
 
   /** \brief Time per stage so far. */
   const MappingTimes& getTimes() const;
