@@ -2,7 +2,7 @@
 # The mapping evaluation of docs/MAPPING.md (not CI: about 15 minutes on 2 cores, 5 GB of
 # scratch space; 30 minutes and 11 GB more with --with-05).
 #
-#   bash scripts/mapping.sh [--with-05]
+#   bash scripts/mapping.sh [--with-05 | --only-05 | --only-real]
 #
 # 1. Simulated drives with exact poses along KITTI odometry trajectories that revisit
 #    places (06: from frame ~835 on, 07: the loop at ~1,050; 05 with --with-05), each run
@@ -22,6 +22,8 @@ OUT=docs/mapping
 THREADS=${THREADS:-2}
 sequences=(06 07)
 [ "${1:-}" = "--with-05" ] && sequences+=(05)
+[ "${1:-}" = "--only-05" ] && sequences=(05)
+[ "${1:-}" = "--only-real" ] && sequences=()
 for program in wgicp_simulate wgicp_mapping; do
   [ -x "$BIN/$program" ] || { echo "mapping.sh: $BIN/$program not built (scripts/build.sh)" >&2; exit 1; }
 done
@@ -40,10 +42,12 @@ run() {
   mkdir -p "$OUT/$name"
   cp "$WORK/$name/report.txt" "$WORK/$name/loops.csv" "$OUT/$name/"
   cat "$WORK/$name.time" >> "$OUT/$name/report.txt"
-  cp "$WORK/$name/map.png" "$OUT/$name/map.png"
+  case "$name" in # the pictures MAPPING.md shows
+    *loops* | real_scan_to_map_deskewed*) cp "$WORK/$name/map.png" "$OUT/$name/map.png" ;;
+  esac
 }
 
-for s in "${sequences[@]}"; do
+for s in "${sequences[@]+"${sequences[@]}"}"; do
   frames=$(wc -l < "$DATA/kitti_odometry_poses/$s.txt")
   seq="$WORK/sim$s"
   if [ ! -f "$seq/poses.txt" ]; then
@@ -55,7 +59,13 @@ for s in "${sequences[@]}"; do
   run "sim${s}_scan_to_map" "$seq" -no_loops
   run "sim${s}_loops" "$seq"
   run "sim${s}_loops_weights" "$seq" -model wgicp_default.wgnn -rejection 0.25
+  if /usr/bin/python3 -c "import numpy" 2> /dev/null; then
+    for r in loops loops_weights; do
+      /usr/bin/python3 scripts/loop_stats.py "$seq" "$WORK/sim${s}_$r" | tee "$OUT/sim${s}_$r/loop_stats.txt"
+    done
+  fi
 done
+[ "${1:-}" = "--only-05" ] && exit 0
 
 raw="$DATA/kitti_raw_0005_even"
 run real_frame_to_frame "$raw" -keyframes 0 -no_loops
@@ -71,9 +81,11 @@ if /usr/bin/python3 -c "import numpy" 2> /dev/null; then
       /usr/bin/python3 scripts/paired_rpe.py "$reference" "$WORK/real_frame_to_frame/poses.txt" \
         "$WORK/$b/poses.txt" --label-a frame_to_frame --label-b "$b"
     done
+    # The model was trained on scans [0, 44) and selected on [44, 55) of this drive: its
+    # held-out test pairs start at scan 55.
     /usr/bin/python3 scripts/paired_rpe.py "$reference" "$WORK/real_scan_to_map_deskewed/poses.txt" \
       "$WORK/real_scan_to_map_deskewed_weights/poses.txt" --label-a scan_to_map_deskewed \
-      --label-b weights_25
+      --label-b weights_25 --from-frame 55
   } | tee "$OUT/real_paired_rpe.txt"
 else
   echo "mapping.sh: python3-numpy missing: no paired RPE differences" >&2

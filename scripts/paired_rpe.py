@@ -2,11 +2,13 @@
 """Paired comparison of two trajectories against reference poses (KITTI format).
 
   scripts/paired_rpe.py reference.txt a_poses.txt b_poses.txt [--label-a A --label-b B]
+                        [--from-frame N]
 
 Per consecutive frame pair: the translational relative pose error of each estimate; prints
 the mean and median of each, and the mean paired difference b - a with a 95 % bootstrap
 interval (10 000 resamples over frame pairs, seed 1). "Better" only when the interval excludes
-zero. Needs python3-numpy.
+zero. --from-frame N keeps the pairs (i - 1, i) with i - 1 >= N only (e.g. a model's
+held-out test frames). Needs python3-numpy.
 """
 import argparse
 import numpy as np
@@ -38,17 +40,19 @@ def main():
     parser.add_argument("b")
     parser.add_argument("--label-a", default="a")
     parser.add_argument("--label-b", default="b")
+    parser.add_argument("--from-frame", type=int, default=0)
     args = parser.parse_args()
     reference = load(args.reference)
     ea, eb = rpe(reference, load(args.a)), rpe(reference, load(args.b))
     n = min(len(ea), len(eb))
-    ea, eb = ea[:n], eb[:n]
+    ea, eb = ea[args.from_frame:n], eb[args.from_frame:n]  # pair k is (k, k + 1)
+    n = len(ea)
     d = eb - ea
     rng = np.random.default_rng(1)
     means = d[rng.integers(0, n, size=(10000, n))].mean(axis=1)
     lo, hi = np.percentile(means, [2.5, 97.5])
-    print("%d pairs; RPE mean / median (cm): %s %.3f / %.3f, %s %.3f / %.3f" % (
-        n, args.label_a, 100 * ea.mean(), 100 * np.median(ea), args.label_b,
+    print("%d pairs%s; RPE mean / median (cm): %s %.3f / %.3f, %s %.3f / %.3f" % (
+        n, " from frame %d" % args.from_frame if args.from_frame else "", args.label_a, 100 * ea.mean(), 100 * np.median(ea), args.label_b,
         100 * eb.mean(), 100 * np.median(eb)))
     print("%s - %s = %+.3f cm [%+.3f, %+.3f] (95 %% bootstrap)%s" % (
         args.label_b, args.label_a, 100 * d.mean(), 100 * lo, 100 * hi,

@@ -182,6 +182,22 @@ TEST(ScanToMapOdometry, WeightedWithRejectionFollowsTheLoop)
     EXPECT_TRUE(r.converged) << "frame " << r.index;
 }
 
+// pcl::GICP against the same local map (the baseline of scan-to-map).
+TEST(ScanToMapOdometry, RunsWithPclGicpToo)
+{
+  odometry::OdometryOptions o;
+  o.method = odometry::RegistrationMethod::PCL_GICP;
+  o.local_map_keyframes = 5;
+  odometry::Odometry<pcl::PointXYZI> odometry(o);
+  for (std::size_t i = 0; i < 12; ++i)
+    odometry.addFrame(loop().scans[i]);
+  PoseVector truth(loop().truth.begin(), loop().truth.begin() + 12);
+  const auto rpe = computeRelativePoseErrors(truth, odometry.getPoses());
+  EXPECT_LT(summarizeErrors(rpe.translation_m).mean, 0.05);
+  for (const auto& r : odometry.getRecords())
+    EXPECT_TRUE(r.keyframe); // 2 m per frame
+}
+
 TEST(ScanToMapOdometry, RefusesBadOptions)
 {
   odometry::OdometryOptions o;
@@ -214,6 +230,7 @@ TEST(ScanToMapOdometry, DeskewedDriftsLessOnTheRealDrive)
     odometry::Odometry<pcl::PointXYZI> odometry(o);
     for (const auto& scan : scans)
       odometry.addFrame(scan);
+    EXPECT_EQ(odometry.getRecords().size(), scans.size());
     return computeSegmentDrift(reference, odometry.getPoses(), shortSegmentLengths())
         .translation_percent;
   };
@@ -227,7 +244,7 @@ TEST(ScanToMapOdometry, DeskewedDriftsLessOnTheRealDrive)
               s2m_deskewed);
   EXPECT_LT(f2f_deskewed, 0.75 * f2f_raw);
   EXPECT_LT(s2m_deskewed, 0.5 * s2m_raw);
-  EXPECT_LT(s2m_deskewed, 0.7 * f2f_raw);
+  EXPECT_LT(s2m_deskewed, 0.4 * f2f_raw);
 }
 
 TEST(LoopVerifier, AcceptsTheRevisitWithTheRightPose)
@@ -363,7 +380,7 @@ TEST(Mapper, WithoutLoopsIsTheOdometry)
   const PoseVector before = mapper.getOdometryPoses(), after = mapper.getPoses();
   ASSERT_EQ(before.size(), after.size());
   for (std::size_t i = 0; i < before.size(); ++i)
-    EXPECT_LT((before[i] - after[i]).norm(), 1e-6); // chained products round
+    EXPECT_EQ(before[i], after[i]);
   options.information_scale = 0.0;
   EXPECT_THROW(mapping::Mapper{ options }, std::invalid_argument);
 }

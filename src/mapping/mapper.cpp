@@ -308,6 +308,8 @@ Mapper::getOdometryPoses() const
 PoseVector
 Mapper::getPoses() const
 {
+  if (impl_->accepted == 0) // no loop: the odometry as it is (no rounding of the chain)
+    return getOdometryPoses();
   const auto& records = impl_->odometry.getRecords();
   const auto& keyframes = impl_->keyframes;
   PoseVector poses;

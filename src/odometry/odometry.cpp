@@ -101,6 +101,10 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
   typename Cloud::Ptr map;
   /** The frame registered last. */
   Frame last;
+  /** Deskewing: the motion is known (from the first registration on), and the raw
+   * scans of frames 0 and 1 until then. */
+  bool motion_known = false;
+  std::vector<typename Cloud::ConstPtr> first_raw;
   /** The pose T_0_k of the last keyframe. */
   Eigen::Matrix4d last_keyframe = Eigen::Matrix4d::Identity();
 };
@@ -142,6 +146,8 @@ Odometry<PointT, Scalar>::reset()
   impl_->keyframes.clear();
   impl_->map.reset();
   impl_->last = Frame();
+  impl_->motion_known = false;
+  impl_->first_raw.clear();
 }
 
 template <typename PointT, typename Scalar>
@@ -168,7 +174,26 @@ Odometry<PointT, Scalar>::addFrame(const typename Cloud::ConstPtr& scan)
 {
   StageTimes ms;
   const Frame frame = prepare(scan, ms);
-  return track(frame, impl_->velocity, ms);
+  const bool learning_motion = options_.deskew && !impl_->motion_known;
+  if (learning_motion)
+    impl_->first_raw.push_back(scan);
+  const FrameRecord& record = track(frame, impl_->velocity, ms);
+  if (!learning_motion || records_.size() < 2)
+    return record;
+  // Frames 0 and 1 were registered raw, which gave the first motion estimate. Register
+  // them again, deskewed with it, so that frame 2 (deskewed) meets a deskewed target:
+  // a deskewed scan against a raw one is off by the whole sweep distortion.
+  const Eigen::Matrix4d motion = record.relative;
+  const std::vector<typename Cloud::ConstPtr> raw = impl_->first_raw;
+  reset();
+  impl_->motion_known = true;
+  impl_->velocity = motion;
+  for (const auto& s : raw) {
+    StageTimes again;
+    const Frame f = prepare(s, again);
+    track(f, impl_->velocity, again);
+  }
+  return records_.back();
 }
 
 template <typename PointT, typename Scalar>
@@ -193,11 +218,10 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan, StageTim
   if (!scan)
     throw OdometryError("frame " + std::to_string(records_.size()) + ": no cloud");
   Frame frame;
-  // Stage 1: deskew with the constant-velocity motion (from the second registered
-  // frame on: the first motion estimate comes with frame 1).
+  // Stage 1: deskew with the constant-velocity motion (once known: see addFrame).
   auto t = Clock::now();
   typename Cloud::ConstPtr input = scan;
-  if (options_.deskew && records_.size() >= 2) {
+  if (options_.deskew && impl_->motion_known) {
     const core::SweepMotion motion(
         impl_->velocity, options_.frame_period, options_.sweep);
     typename Cloud::Ptr deskewed(new Cloud(*scan));
@@ -270,7 +294,8 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
     if (impl_->pcl_gicp) {
       auto& reg = *impl_->pcl_gicp;
       reg.setInputSource(frame.cloud);
-      reg.setInputTarget(impl_->target.cloud);
+      if (!to_map) // scan-to-map: the local map was set when it was built
+        reg.setInputTarget(impl_->target.cloud);
       reg.align(aligned, start.cast<float>());
       record.converged = reg.hasConverged();
       record.iterations = reg.iterations();

@@ -94,8 +94,10 @@ struct OdometryOptions {
   /** \brief The keyframe rotation threshold, degrees. Default 10. */
   double keyframe_angle_deg = 10.0;
   /** \brief Deskew raw spinning-lidar scans (stage 1) with the previous frame's motion
-   * (the constant-velocity guess); the first two frames are left as they are. Only for
-   * scans that are distorted: simulated scans are instantaneous. Default false. */
+   * (the constant-velocity guess). Frames 0 and 1 are registered raw to learn the first
+   * motion, then once more deskewed with it (addFrame only; prepared frames are not
+   * deskewed). Only for scans that are distorted: simulated scans are instantaneous.
+   * Default false. */
   bool deskew = false;
   /** \brief The lidar's timing for deskewing (default: KITTI's HDL-64E, 0.1 s,
    * clockwise from the back, reference when facing forward). */
