@@ -9,7 +9,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 build="$(cd "${1:-build}" && pwd)"
 bin="$build/examples"
-for p in wgicp_align wgicp_weights wgicp_odometry wgicp_simulate wgicp_train wgicp_evaluate; do
+for p in wgicp_align wgicp_weights wgicp_odometry wgicp_mapping wgicp_simulate wgicp_train wgicp_evaluate; do
   [[ -x "$bin/$p" ]] || { echo "missing $bin/$p: build the examples first" >&2; exit 2; }
 done
 tmp="$(mktemp -d /tmp/pcl_wgicp_badinput.XXXXXX)"
@@ -163,6 +163,17 @@ run 1 $O "pose file shorter than the sequence" seq_shortpose -voxel 0.3
 run 1 $O "-voxel 0" seq_good -voxel 0
 run 1 $O "-max_frames -1" seq_good -max_frames -1
 run 1 $O "-model bit-flipped" seq_good -model flipped.wgnn
+M=wgicp_mapping
+run 0 $M "control: 3-frame KITTI folder" seq_good -voxel 0.3 -out map
+run 1 $M "no -out" seq_good
+run 1 $M "missing folder" nothere -out map
+run 1 $M "odd-size .bin frame" seq_odd -voxel 0.3 -out map
+run 1 $M "NaN in the pose file" seq_nanpose -voxel 0.3 -out map
+run 1 $M "-map_voxel 0" seq_good -out map -map_voxel 0
+run 1 $M "-loop_overlap 2" seq_good -out map -loop_overlap 2
+run 1 $M "-rejection without -model" seq_good -out map -rejection 0.3
+run 1 $M "-frame_period lots" seq_good -out map -frame_period lots
+run 1 $M "-model bit-flipped" seq_good -out map -model flipped.wgnn
 S=wgicp_simulate
 run 1 $S "no -out" -frames 2
 run 1 $S "-frames 0" -out sim -frames 0
