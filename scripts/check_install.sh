@@ -70,10 +70,11 @@ dev=$(ls build/package/pcl-wgicp-dev_*.deb)
 for d in "$deb" "$dev"; do
   echo "-- $d"
   dpkg-deb --field "$d" Package Version Depends
-  dpkg-deb --contents "$d" | awk '{print "   " $6}' | grep -v '/$' | head -40
+  dpkg-deb --contents "$d" | awk '{print "   " $6}' | grep -v '/$' | sed -n '1,40p'
 done
 dpkg-deb --field "$deb" Depends | grep -q 'libpcl-common1.13' || fail "no PCL dependency in $deb"
 dpkg-deb --field "$deb" Depends | grep -q 'libgomp1' || fail "no libgomp1 dependency in $deb"
+dpkg-deb --field "$deb" Depends | grep -q 'libceres' || fail "no Ceres dependency in $deb"
 dpkg-deb --field "$dev" Depends | grep -q 'libnanoflann-dev' || fail "no nanoflann dependency in $dev"
 root="$work/root"
 dpkg-deb -x "$deb" "$root"

@@ -85,7 +85,8 @@ struct Mapper::Impl {
     Cloud::ConstPtr cloud;                             ///< downsampled, own coordinates
     std::shared_ptr<const std::vector<float>> weights; ///< null without a model
     Eigen::Matrix4d odometry_pose = Eigen::Matrix4d::Identity(); ///< T_0_k
-    double path = 0.0; ///< odometry path length from frame 0 to here, metres
+    double path = 0.0;      ///< odometry path length from frame 0 to here, metres
+    ScanContext descriptor; ///< empty without loop closure
   };
 
   MappingOptions options;
@@ -171,12 +172,48 @@ Mapper::Impl::addKeyframe(const odometry::FrameRecord& record)
   ScanContext descriptor(points, options.loops.descriptor);
   std::vector<ScanContextDatabase::Candidate> candidates;
   const std::size_t separation = options.loops.min_frame_separation;
-  if (k.frame >= separation)
+  if (k.frame >= separation) {
+    // (a) The database: the best descriptors among all older keyframes, preselected by
+    // ring key.
     candidates = descriptors.query(descriptor,
                                    k.frame - separation + 1,
                                    options.loops.max_descriptor_distance,
                                    options.loops.candidates);
-  descriptors.add(k.frame, std::move(descriptor));
+    // (b) The older keyframes the current estimate places within the search radius
+    // (the nearest spatial_candidates of them), compared by descriptor: the ring key
+    // cannot tell streets apart whose ground fills every ring.
+    std::vector<std::pair<double, std::size_t>> near;
+    const Eigen::Vector3d here = graph.getPose(id).topRightCorner<3, 1>();
+    for (std::size_t j = 0; j < id && keyframes[j].frame + separation <= k.frame; ++j) {
+      const double apart = (graph.getPose(j).topRightCorner<3, 1>() - here).norm();
+      const double bound
+          = options.loops.max_correction_absolute
+            + options.loops.max_correction_ratio * (k.path - keyframes[j].path);
+      if (apart <= options.loops.max_search_radius + bound)
+        near.emplace_back(apart, j);
+    }
+    const std::size_t keep = std::min(near.size(), options.loops.spatial_candidates);
+    std::partial_sort(near.begin(), near.begin() + keep, near.end());
+    for (std::size_t n = 0; n < keep; ++n) {
+      const Keyframe& other = keyframes[near[n].second];
+      const bool listed
+          = std::any_of(candidates.begin(), candidates.end(), [&](const auto& c) {
+              return c.id == other.frame;
+            });
+      if (listed)
+        continue;
+      const ScanContext::Match m = descriptor.compare(other.descriptor);
+      if (m.distance <= options.loops.max_descriptor_distance)
+        candidates.push_back({ other.frame, m });
+    }
+    std::sort(candidates.begin(), candidates.end(), [](const auto& a, const auto& b) {
+      return a.match.distance < b.match.distance;
+    });
+    if (candidates.size() > options.loops.candidates)
+      candidates.resize(options.loops.candidates);
+  }
+  descriptors.add(k.frame, descriptor);
+  keyframes.back().descriptor = std::move(descriptor);
   times.descriptor += msSince(t);
 
   for (const auto& candidate : candidates) {

@@ -48,6 +48,10 @@ struct LoopClosureOptions {
   /** \brief Candidates verified per keyframe, best descriptor distance first.
    * Default 2. */
   std::size_t candidates = 2;
+  /** \brief Besides the database's best matches, the descriptors of this many older
+   * keyframes that the current estimate places nearest (within the search radius) are
+   * compared too. Default 30. */
+  std::size_t spatial_candidates = 30;
   /** \brief A candidate is at least this many frames older than the keyframe.
    * Default 50. */
   std::size_t min_frame_separation = 50;

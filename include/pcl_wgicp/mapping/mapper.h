@@ -15,16 +15,19 @@
  *   2. keyframe     a keyframe of the odometry becomes a pose-graph node; the edge from
  *                   the previous keyframe carries the odometry's relative pose and the
  *                   registration's final Hessian as information
- *   3. candidates   its Scan Context is compared with the keyframes at least
- *                   min_frame_separation frames older (ScanContextDatabase)
- *   4. verification candidates the current estimate puts within the search radius are
- *                   registered against: the keyframe against the candidate's submap
- * (the candidate and its neighbouring keyframes, in the candidate's coordinates) from
- * two guesses: the current graph estimate and the descriptor's yaw; accepted only when
- * it converged, the overlap is large, the translation is well constrained and the
- * correction it implies is within what odometry drift can explain
- *   5. graph        an accepted loop adds a robust (Cauchy) edge and the graph is
- * solved
+ *   3. candidates   its Scan Context is compared with those of keyframes at least
+ *                   min_frame_separation frames older: the database's best matches
+ *                   (ring-key preselection) and the keyframes the current estimate
+ * places nearest; the best within the descriptor distance go on, if the estimate puts
+ * them within the search radius
+ *   4. verification the keyframe is registered against the candidate's submap (the
+ *                   candidate and its neighbouring keyframes, in the candidate's
+ *                   coordinates) from two guesses, the graph's estimate and the
+ *                   descriptor's yaw; accepted only when it converged, the overlap is
+ *                   large, the translation is well constrained and the correction it
+ *                   implies is within what odometry drift can explain
+ *   5. graph        an accepted loop adds a robust (Cauchy) edge; the graph is solved
+ *                   when the loop moves its keyframe noticeably, or every few keyframes
  *
  * Poses are T_0_i, frame 0's coordinates, as in odometry::Odometry. Not thread-safe.
  */
