@@ -74,7 +74,7 @@ for d in "$deb" "$dev"; do
 done
 dpkg-deb --field "$deb" Depends | grep -q 'libpcl-common1.13' || fail "no PCL dependency in $deb"
 dpkg-deb --field "$deb" Depends | grep -q 'libgomp1' || fail "no libgomp1 dependency in $deb"
-dpkg-deb --field "$deb" Depends | grep -q 'libceres' || fail "no Ceres dependency in $deb"
+dpkg-deb --field "$deb" Depends | grep -q 'libgoogle-glog' || fail "no glog dependency (Ceres, linked statically) in $deb"
 dpkg-deb --field "$dev" Depends | grep -q 'libnanoflann-dev' || fail "no nanoflann dependency in $dev"
 root="$work/root"
 dpkg-deb -x "$deb" "$root"
