@@ -13,6 +13,7 @@
  * printed).
  */
 #include "cli_args.h"
+#include "reference_poses.h"
 
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/io/plot_figure.h>
@@ -243,12 +244,8 @@ drawMap(const std::string& path,
   plot::XyPlot error;
   error.setLabels("Position error per frame", "distance travelled (m)", "error (m)");
   error.setIncludeZeroY(true);
-  std::vector<double> distance{ 0.0 };
-  for (std::size_t i = 1; i < reference->size(); ++i)
-    distance.push_back(distance.back()
-                       + ((*reference)[i].topRightCorner<3, 1>()
-                          - (*reference)[i - 1].topRightCorner<3, 1>())
-                             .norm());
+  const std::vector<float> travelled = pcl_wgicp::trajectoryDistances(*reference);
+  const std::vector<double> distance(travelled.begin(), travelled.end());
   auto errors = [&](const std::string& name,
                     const pcl_wgicp::PoseVector& poses,
                     const plot::Colour& c,
@@ -345,23 +342,11 @@ main(int argc, char** argv)
       frame_period = dt[dt.size() / 2] > 0.0 ? dt[dt.size() / 2] : 0.1;
     }
     o.frame_period = frame_period;
-    if (poses_path.empty())
-      for (const fs::path& dir :
-           { fs::path(folder), fs::path(sequence.getFolder()).parent_path() })
-        for (const char* name : { "poses.txt", "poses_reference.txt" })
-          if (poses_path.empty() && fs::exists(dir / name))
-            poses_path = (dir / name).string();
+    poses_path = cli::findReferencePoses(poses_path, folder, sequence.getFolder());
     std::unique_ptr<pcl_wgicp::PoseVector> reference;
-    if (!poses_path.empty()) {
-      reference.reset(new pcl_wgicp::PoseVector(pcl_wgicp::loadKittiPoses(poses_path)));
-      if (reference->size() < n)
-        failWith(poses_path + " has " + std::to_string(reference->size())
-                 + " poses for " + std::to_string(n) + " frames");
-      reference->resize(n);
-      const Eigen::Matrix4d first_inverse = reference->front().inverse();
-      for (Eigen::Matrix4d& T : *reference)
-        T = first_inverse * T;
-    }
+    if (!poses_path.empty())
+      reference.reset(
+          new pcl_wgicp::PoseVector(cli::loadReferencePoses(poses_path, n)));
 
     pcl_wgicp::mapping::Mapper mapper(options);
     Report report;

@@ -20,6 +20,7 @@
  * translational error of every frame against the distance travelled.
  */
 #include "cli_args.h"
+#include "reference_poses.h"
 
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
@@ -196,12 +197,8 @@ drawTrajectories(const std::string& path,
                   "distance travelled (m)",
                   "relative pose error (cm)");
   error.setIncludeZeroY(true);
-  std::vector<double> distance{ 0.0 };
-  for (std::size_t i = 1; i < reference->size(); ++i)
-    distance.push_back(distance.back()
-                       + ((*reference)[i].topRightCorner<3, 1>()
-                          - (*reference)[i - 1].topRightCorner<3, 1>())
-                             .norm());
+  const std::vector<float> travelled = pcl_wgicp::trajectoryDistances(*reference);
+  const std::vector<double> distance(travelled.begin(), travelled.end());
   for (std::size_t k = 0; k < methods.size(); ++k) {
     const auto rpe = pcl_wgicp::computeRelativePoseErrors(*reference, methods[k].poses);
     plot::PlotSeries s{ "", {}, {}, plot::paletteColour(k), 1.6 };
@@ -293,24 +290,11 @@ main(int argc, char** argv)
     if (n < 2)
       failWith(sequence.getFolder() + " has fewer than 2 frames to register");
 
-    if (poses_path.empty())
-      for (const fs::path& dir :
-           { fs::path(folder), fs::path(sequence.getFolder()).parent_path() })
-        for (const char* name : { "poses.txt", "poses_reference.txt" })
-          if (poses_path.empty() && fs::exists(dir / name))
-            poses_path = (dir / name).string();
+    poses_path = cli::findReferencePoses(poses_path, folder, sequence.getFolder());
     std::unique_ptr<pcl_wgicp::PoseVector> reference;
-    if (!poses_path.empty()) {
-      reference.reset(new pcl_wgicp::PoseVector(pcl_wgicp::loadKittiPoses(poses_path)));
-      if (reference->size() < n)
-        failWith(poses_path + " has " + std::to_string(reference->size())
-                 + " poses for " + std::to_string(n) + " frames");
-      reference->resize(n);
-      // Express the reference in the first processed frame's coordinates.
-      const Eigen::Matrix4d first_inverse = reference->front().inverse();
-      for (Eigen::Matrix4d& T : *reference)
-        T = first_inverse * T;
-    }
+    if (!poses_path.empty())
+      reference.reset(
+          new pcl_wgicp::PoseVector(cli::loadReferencePoses(poses_path, n)));
 
     using pcl_wgicp::odometry::RegistrationMethod;
     std::vector<Method> methods;

@@ -346,6 +346,10 @@ TEST(PoseGraph, ResidualIsTheLeftPerturbationInRotationTranslationOrder)
       graph.addEdge(edge(0, 1, Z, information));
       if (both_fixed)
         graph.setFixed(1);
+      // The residual the solver starts from: cost = 1/2 |L^T xi|^2.
+      const double chi = graph.whitenedResidualNorm(0);
+      EXPECT_NEAR(0.5 * chi * chi, expected, 1e-3 * expected);
+      EXPECT_THROW(graph.whitenedResidualNorm(1), std::out_of_range);
       const PoseGraphSummary s = graph.optimize();
       EXPECT_NEAR(s.initial_cost, expected, 1e-3 * expected)
           << "both fixed " << both_fixed << ", T_from " << c[0].transpose();

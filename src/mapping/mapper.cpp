@@ -4,6 +4,7 @@
 
 #include <pcl_wgicp/common/voxel_centroids.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
+#include <pcl_wgicp/core/se3.h>
 #include <pcl_wgicp/mapping/pose_graph.h>
 
 #include <pcl/common/transforms.h>
@@ -30,21 +31,6 @@ double
 msSince(Clock::time_point start)
 {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-/** Ad(T) for twists (omega, v) under left perturbation: Exp(Ad xi) T = T Exp(xi). */
-core::Matrix6d
-adjoint(const Eigen::Matrix4d& T)
-{
-  core::Matrix6d ad = core::Matrix6d::Zero();
-  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-  const Eigen::Vector3d p = T.topRightCorner<3, 1>();
-  Eigen::Matrix3d p_x;
-  p_x << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(), p.x(), 0.0;
-  ad.topLeftCorner<3, 3>() = R;
-  ad.bottomRightCorner<3, 3>() = R;
-  ad.bottomLeftCorner<3, 3>() = p_x * R;
-  return ad;
 }
 
 /** A symmetric positive definite information matrix from a Hessian that may be zero
@@ -154,7 +140,7 @@ Mapper::Impl::addKeyframe(const odometry::FrameRecord& record)
     edge.measurement = prev.odometry_pose.inverse() * record.pose;
     // The Hessian is for T_0_k <- Exp(xi) T_0_k; the edge's for T_{k-1}_k: xi =
     // Ad(T_0_{k-1}) xi'.
-    const core::Matrix6d ad = adjoint(prev.odometry_pose);
+    const core::Matrix6d ad = core::adjointSE3(prev.odometry_pose);
     edge.information = informationFrom(ad.transpose() * record.hessian * ad,
                                        options.information_scale);
     graph.addNode(graph.getPose(id - 1) * edge.measurement);
@@ -397,18 +383,9 @@ Mapper::getGraphResiduals() const
 {
   std::vector<double> odometry, loops;
   const PoseGraph& graph = impl_->graph;
-  for (const PoseGraphEdge& e : graph.getEdges()) {
-    const Eigen::Matrix4d E = graph.getPose(e.from).inverse() * graph.getPose(e.to);
-    const Eigen::Matrix3d D
-        = E.topLeftCorner<3, 3>() * e.measurement.topLeftCorner<3, 3>().transpose();
-    Eigen::Quaterniond q(D);
-    if (q.w() < 0.0)
-      q.coeffs() = -q.coeffs();
-    core::Vector6d r;
-    r.head<3>() = 2.0 * q.vec();
-    r.tail<3>() = E.topRightCorner<3, 1>() - D * e.measurement.topRightCorner<3, 1>();
-    (e.robust ? loops : odometry).push_back(std::sqrt(r.dot(e.information * r)));
-  }
+  for (std::size_t e = 0; e < graph.numEdges(); ++e)
+    (graph.getEdges()[e].robust ? loops : odometry)
+        .push_back(graph.whitenedResidualNorm(e));
   auto median = [](std::vector<double>& v) {
     if (v.empty())
       return 0.0;

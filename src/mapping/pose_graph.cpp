@@ -161,6 +161,34 @@ PoseGraph::isFixed(std::size_t node) const
   return fixed_[node] != 0;
 }
 
+double
+PoseGraph::whitenedResidualNorm(std::size_t e) const
+{
+  if (e >= edges_.size())
+    throw std::out_of_range(
+        "pcl_wgicp::mapping::PoseGraph::whitenedResidualNorm: unknown "
+        "edge "
+        + std::to_string(e));
+  const PoseGraphEdge& edge = edges_[e];
+  const EdgeError error(edge.measurement, edge.information.llt().matrixU());
+  auto parameters
+      = [](const Eigen::Matrix4d& T, Eigen::Quaterniond& q, Eigen::Vector3d& t) {
+          q = Eigen::Quaterniond(Eigen::Matrix3d(T.topLeftCorner<3, 3>())).normalized();
+          t = T.topRightCorner<3, 1>();
+        };
+  Eigen::Quaterniond q_from, q_to;
+  Eigen::Vector3d t_from, t_to;
+  parameters(poses_[edge.from], q_from, t_from);
+  parameters(poses_[edge.to], q_to, t_to);
+  core::Vector6d whitened;
+  error(q_from.coeffs().data(),
+        t_from.data(),
+        q_to.coeffs().data(),
+        t_to.data(),
+        whitened.data());
+  return whitened.norm();
+}
+
 const Eigen::Matrix4d&
 PoseGraph::getPose(std::size_t i) const
 {

@@ -10,6 +10,9 @@
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
+#include <pcl_wgicp/core/angles.h>
+#include <pcl_wgicp/core/se3.h>
+
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
@@ -330,15 +333,7 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
       record.pose = previous * T;
       // Left perturbation of T_{i-1}_i -> of T_0_i: xi_0 = Ad(T_0_{i-1}) xi, so
       // H_0 = Ad^-T H Ad^-1.
-      core::Matrix6d ad = core::Matrix6d::Zero();
-      const Eigen::Matrix3d R = previous.topLeftCorner<3, 3>();
-      const Eigen::Vector3d p = previous.topRightCorner<3, 1>();
-      ad.topLeftCorner<3, 3>() = R;
-      ad.bottomRightCorner<3, 3>() = R;
-      ad.bottomLeftCorner<3, 3>() << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(),
-          p.x(), 0.0;
-      ad.bottomLeftCorner<3, 3>() = ad.bottomLeftCorner<3, 3>() * R;
-      const core::Matrix6d ad_inv = ad.inverse();
+      const core::Matrix6d ad_inv = core::adjointSE3(previous).inverse();
       record.hessian = ad_inv.transpose() * record.hessian * ad_inv;
     }
     impl_->velocity = record.relative; // the constant-velocity guess of the next frame
@@ -365,9 +360,8 @@ Odometry<PointT, Scalar>::isKeyframe(const Eigen::Matrix4d& pose) const
     return true;
   const Eigen::Matrix4d delta = impl_->last_keyframe.inverse() * pose;
   const double moved = delta.topRightCorner<3, 1>().norm();
-  const double cos_angle = std::min(
-      1.0, std::max(-1.0, 0.5 * (delta.topLeftCorner<3, 3>().trace() - 1.0)));
-  const double turned_deg = std::acos(cos_angle) * 180.0 / M_PI;
+  const double turned_deg
+      = core::radToDeg(core::rotationAngle(delta.topLeftCorner<3, 3>()));
   return moved >= options_.keyframe_distance
          || turned_deg >= options_.keyframe_angle_deg;
 }

@@ -90,6 +90,21 @@ leftPerturb(const Vector6d& xi, const Eigen::Matrix4d& T)
   return out;
 }
 
+/** \brief The adjoint of T for twists (omega, v): P Exp(xi) P^-1 = Exp(Ad(P) xi) to
+ * first order, Ad = [[R, 0], [[t]x R, R]]. It moves a left perturbation through a
+ * product: perturbing B in A·B is perturbing A·B by Ad(A) xi, so a Hessian H for B's
+ * perturbation is Ad(A)^-T H Ad(A)^-1 for A·B's. */
+inline Matrix6d
+adjointSE3(const Eigen::Matrix4d& T)
+{
+  Matrix6d ad = Matrix6d::Zero();
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  ad.topLeftCorner<3, 3>() = R;
+  ad.bottomRightCorner<3, 3>() = R;
+  ad.bottomLeftCorner<3, 3>() = skew(T.topRightCorner<3, 1>()) * R;
+  return ad;
+}
+
 /** \brief Rotation angle of R in radians, in [0, pi]. */
 inline double
 rotationAngle(const Eigen::Matrix3d& R)

@@ -103,6 +103,11 @@ public:
     return edges_;
   }
 
+  /** \brief The norm of edge e's whitened residual L^T xi (information = L L^T) at the
+   * current poses: sqrt(xi^T I xi), the residual the solver minimises (before the
+   * robust loss). \throws std::out_of_range for an unknown edge */
+  double whitenedResidualNorm(std::size_t e) const;
+
   /** \brief Minimise the sum of edge costs over the free nodes (Levenberg-Marquardt,
    * sparse normal Cholesky when Ceres has a sparse library, else dense QR), updating
    * the poses in place. When the solver fails or produces non-finite poses, the poses
