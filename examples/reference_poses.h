@@ -32,15 +32,19 @@ findReferencePoses(const std::string& given,
   return "";
 }
 
-/** The first n poses of a KITTI pose file, in the first pose's coordinates.
+/** The n poses of a KITTI pose file from index first on, in the coordinates of the
+ * pose at first.
  * \throws std::runtime_error when the file has fewer, or as loadKittiPoses */
 inline pcl_wgicp::PoseVector
-loadReferencePoses(const std::string& path, std::size_t n)
+loadReferencePoses(const std::string& path, std::size_t n, std::size_t first = 0)
 {
   pcl_wgicp::PoseVector reference = pcl_wgicp::loadKittiPoses(path);
-  if (reference.size() < n)
+  if (reference.size() < first + n)
     throw std::runtime_error(path + " has " + std::to_string(reference.size())
-                             + " poses for " + std::to_string(n) + " frames");
+                             + " poses for frames " + std::to_string(first) + " to "
+                             + std::to_string(first + n - 1));
+  reference.erase(reference.begin(),
+                  reference.begin() + static_cast<std::ptrdiff_t>(first));
   reference.resize(n);
   const Eigen::Matrix4d first_inverse = reference.front().inverse();
   for (Eigen::Matrix4d& T : reference)

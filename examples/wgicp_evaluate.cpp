@@ -19,6 +19,7 @@
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/core/weighted_gicp.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/io/plot_xy.h>
 #include <pcl_wgicp/model_path.h>
@@ -73,6 +74,17 @@ printHelp(const char* program)
       "  -seeds <n>            random-rejection seeds (default 3)\n"
       "  -sim_frames <n>       frames per simulated drive (default 40)\n"
       "  -threads <n>          threads (default: all cores)\n"
+      "  -deskew <on|off>      deskew the real scans (default on; core/deskew.h, "
+      "with plain odometry's\n"
+      "                        causal motion estimates; the same scans for every "
+      "method)\n"
+      "  -split <test|validation>  real frames: the held-out test split [55, 77) "
+      "(default) or the\n"
+      "                        validation split [44, 55) to select settings on\n"
+      "  -priors <a,b,..>      motion-prior weights run with plain GICP (default "
+      "0.01)\n"
+      "  -thresholds <w,..>    adaptive-rejection weight thresholds run with the "
+      "model (default 0.5)\n"
       "  -h                    this help\n",
       program);
 }
@@ -101,23 +113,47 @@ struct Frame {
 };
 
 struct Method {
-  std::string kind; // plain, learned, learned_rank, random, planarity
+  std::string kind; // plain, learned, learned_rank, random, planarity, adaptive, pcl
   double ratio = 0.0;
   int seed = 0;
   int kd = 3;
+  double prior = 0.0;     // motion prior weight (plain)
+  double threshold = 0.0; // adaptive: drop the points weighted below it
   std::string label() const
   {
     std::ostringstream s;
+    if (kind == "pcl")
+      return "pcl::GICP";
     s << kind;
     if (kind == "plain")
       s << " (k_d " << kd << ")";
+    else if (kind == "adaptive")
+      s << " w<" << threshold;
     else
       s << " " << static_cast<int>(std::lround(ratio * 100)) << "%";
     if (kind == "random")
       s << " seed " << seed;
+    if (prior > 0.0)
+      s << " prior " << prior;
     return s.str();
   }
 };
+
+/** The fraction of a frame's points a method drops. */
+double
+droppedFraction(const Method& m, const std::vector<float>& learned)
+{
+  if (m.kind == "plain" || m.kind == "pcl")
+    return 0.0;
+  if (m.kind != "adaptive")
+    return m.ratio;
+  std::size_t below = 0;
+  for (const float w : learned)
+    below += w < m.threshold ? 1 : 0;
+  return std::min(pcl_wgicp::core::kMaxAdaptiveRejection,
+                  static_cast<double>(below)
+                      / static_cast<double>(std::max<std::size_t>(learned.size(), 1)));
+}
 
 /** Weights of a frame for a method; empty = none (plain). */
 std::vector<float>
@@ -125,7 +161,7 @@ weightsFor(const Method& m, const Frame& f, std::size_t frame_index)
 {
   const std::size_t n = f.cloud->size();
   std::vector<float> w;
-  if (m.kind == "learned")
+  if (m.kind == "learned" || m.kind == "adaptive")
     return f.learned;
   if (m.kind == "learned_rank") {
     w.resize(n);
@@ -170,14 +206,20 @@ runOdometry(const Method& m,
   options.soft_correspondences = m.kd;
   options.soft_scale = tau;
   options.max_correspondence_distance = max_corr;
-  options.rejection_ratio = m.kind == "plain" ? 0.0 : m.ratio;
+  options.rejection_ratio = m.kind == "plain" || m.kind == "adaptive" ? 0.0 : m.ratio;
+  options.rejection_threshold = m.kind == "adaptive" ? m.threshold : 0.0;
+  options.motion_prior = m.prior;
   options.threads = threads;
+  const bool pcl_gicp = m.kind == "pcl";
+  if (pcl_gicp)
+    options.method = pcl_wgicp::odometry::RegistrationMethod::PCL_GICP;
   pcl_wgicp::odometry::Odometry<pcl::PointXYZ, double> odometry(options);
   RunResult out;
   for (std::size_t i = 0; i < frames.size(); ++i) {
     pcl_wgicp::odometry::PreparedFrame<pcl::PointXYZ> frame;
     frame.cloud = frames[i].cloud;
-    frame.covariances = frames[i].features.covariances;
+    if (!pcl_gicp) // pcl::GICP computes its own covariances (timed in its alignment)
+      frame.covariances = frames[i].features.covariances;
     std::vector<float> weights = weightsFor(m, frames[i], i);
     if (!weights.empty())
       frame.weights = std::make_shared<const std::vector<float>>(std::move(weights));
@@ -200,6 +242,7 @@ runOdometry(const Method& m,
 struct Summary {
   std::vector<double> rpe_t, rpe_r;
   double ms_neighbourhoods = 0.0, ms_network = 0.0, ms_align = 0.0;
+  double dropped = 0.0; // sum over frames of the fraction dropped
   int frames = 0, failures = 0;
   std::vector<double> drift; // t_rel per sequence, %
   double meanT() const
@@ -304,6 +347,26 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-seeds", seeds);
     cli::parseArgument(argc, argv, "-sim_frames", sim_frames);
     cli::parseArgument(argc, argv, "-threads", threads);
+    std::string deskew_flag = "on", split = "test";
+    cli::parseArgument(argc, argv, "-deskew", deskew_flag);
+    cli::parseArgument(argc, argv, "-split", split);
+    if (deskew_flag != "on" && deskew_flag != "off")
+      failWith("-deskew must be on or off");
+    if (split != "test" && split != "validation")
+      failWith("-split must be test or validation");
+    std::vector<double> priors{ 0.01 }, thresholds{ 0.5 };
+    if (pcl::console::find_argument(argc, argv, "-priors") >= 0
+        && pcl::console::parse_x_arguments(argc, argv, "-priors", priors) < 0)
+      failWith("-priors must be a comma-separated list of numbers");
+    if (pcl::console::find_argument(argc, argv, "-thresholds") >= 0
+        && pcl::console::parse_x_arguments(argc, argv, "-thresholds", thresholds) < 0)
+      failWith("-thresholds must be a comma-separated list of numbers");
+    for (const double a : priors)
+      if (!(a >= 0.0 && a <= 1e6))
+        failWith("-priors must be in [0, 1e6]");
+    for (const double t : thresholds)
+      if (!(t >= 0.0 && t < 1.0))
+        failWith("-thresholds must be in [0, 1)");
     if (out.empty())
       failWith("-out <folder> is required (-h for help)");
     if (!(voxel >= 0.05 && voxel <= 5.0))
@@ -335,13 +398,18 @@ main(int argc, char** argv)
         datasets;
     if (have_data) {
       const std::string real = data + "/kitti_raw_0005_even";
+      const bool test = split == "test";
+      const std::size_t first
+          = test ? splits.real_test_first : splits.real_validation_first;
+      const std::size_t last
+          = test ? splits.real_test_last : splits.real_validation_last;
+      const std::string poses = real + "/poses_reference.txt";
       datasets.push_back(
-          { "real (held-out frames)",
-            { pcl_wgicp::train::loadRealSequence(real,
-                                                 real + "/poses_reference.txt",
-                                                 splits.real_test_first,
-                                                 splits.real_test_last,
-                                                 voxel) } });
+          { test ? "real (held-out frames)" : "real (validation frames)",
+            { deskew_flag == "on" ? pcl_wgicp::train::loadRealSequenceDeskewed(
+                  real, poses, first, last, voxel, splits.real_frame_period, threads)
+                                  : pcl_wgicp::train::loadRealSequence(
+                                      real, poses, first, last, voxel) } });
     } else {
       std::printf("no data folder at %s: simulated drives on the built-in path only\n",
                   data.c_str());
@@ -364,6 +432,10 @@ main(int argc, char** argv)
         { "plain", 0.0, 0, 1 }); // the registration's default, as pcl::GICP
     if (kd != 1)
       methods.push_back({ "plain", 0.0, 0, kd });
+    methods.push_back({ "pcl", 0.0, 0, 1 });
+    for (const double a : priors)
+      if (a > 0.0)
+        methods.push_back({ "plain", 0.0, 0, 1, a });
     for (double r : { 0.0, 0.25, 0.5, 0.75 })
       methods.push_back({ "learned", r, 0, kd });
     for (double r : { 0.25, 0.5, 0.75 })
@@ -373,11 +445,13 @@ main(int argc, char** argv)
         methods.push_back({ "random", r, s, kd });
     for (double r : { 0.25, 0.5, 0.75 })
       methods.push_back({ "planarity", r, 0, kd });
+    for (const double t : thresholds)
+      methods.push_back({ "adaptive", 0.0, 0, kd, 0.0, t });
 
     std::ofstream per_frame(out + "/per_frame.csv");
     per_frame << "dataset,sequence,method,kind,ratio,seed,kd,frame,converged,rpe_t_m,"
                  "rpe_r_deg,"
-                 "ms_neighbourhoods,ms_network,ms_align,points\n";
+                 "ms_neighbourhoods,ms_network,ms_align,points,dropped\n";
     std::map<std::string, std::map<std::string, Summary>>
         summaries; // dataset -> label -> summary
     for (const auto& dataset : datasets) {
@@ -406,10 +480,13 @@ main(int argc, char** argv)
           Summary& s = summaries[dataset.first][m.label()];
           for (std::size_t i = 1; i < frames.size(); ++i) {
             const FrameResult& r = run.frames[i - 1];
-            const bool learned = m.kind == "learned" || m.kind == "learned_rank";
+            const bool learned = m.kind == "learned" || m.kind == "learned_rank"
+                                 || m.kind == "adaptive";
+            const double dropped = droppedFraction(m, frames[i].learned);
+            s.dropped += dropped;
             s.rpe_t.push_back(r.rpe_t);
             s.rpe_r.push_back(r.rpe_r);
-            s.ms_neighbourhoods += frames[i].ms_neighbourhoods;
+            s.ms_neighbourhoods += m.kind == "pcl" ? 0.0 : frames[i].ms_neighbourhoods;
             s.ms_network += learned ? frames[i].ms_network : 0.0;
             s.ms_align += r.ms_align;
             ++s.frames;
@@ -417,9 +494,10 @@ main(int argc, char** argv)
             per_frame << '"' << dataset.first << "\",\"" << seq.name << "\",\""
                       << m.label() << "\"," << m.kind << ',' << m.ratio << ',' << m.seed
                       << ',' << m.kd << ',' << i << ',' << (r.converged ? 1 : 0) << ','
-                      << r.rpe_t << ',' << r.rpe_r << ',' << frames[i].ms_neighbourhoods
-                      << ',' << (learned ? frames[i].ms_network : 0.0) << ','
-                      << r.ms_align << ',' << frames[i].cloud->size() << '\n';
+                      << r.rpe_t << ',' << r.rpe_r << ','
+                      << (m.kind == "pcl" ? 0.0 : frames[i].ms_neighbourhoods) << ','
+                      << (learned ? frames[i].ms_network : 0.0) << ',' << r.ms_align
+                      << ',' << frames[i].cloud->size() << ',' << dropped << '\n';
           }
           const pcl_wgicp::DriftMetrics drift = pcl_wgicp::computeSegmentDrift(
               seq.poses, run.estimate, pcl_wgicp::shortSegmentLengths(), 1);
@@ -459,9 +537,9 @@ main(int argc, char** argv)
       names.push_back(d);
       md << "\n### " << d
          << "\n\n| method | frames | not conv. | RPE t mean (cm) | RPE t median (cm) | "
-            "RPE r mean (°) | t_rel 5-50 m (%) | neighbourhoods (ms) | network (ms) | "
-            "align (ms) | total (ms) |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|\n";
+            "RPE r mean (°) | t_rel 5-50 m (%) | dropped (%) | neighbourhoods (ms) | "
+            "network (ms) | align (ms) | total (ms) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
       std::map<std::string, std::map<double, std::vector<double>>> by_kind;
       std::map<std::string, std::map<double, std::vector<double>>> time_by_kind;
       for (const Method& m : methods) {
@@ -479,15 +557,16 @@ main(int argc, char** argv)
         md << "| " << m.label() << " | " << s.frames << " | " << s.failures << " | "
            << fmt("%.3f", 100 * t.mean) << " | " << fmt("%.3f", 100 * t.median) << " | "
            << fmt("%.4f", s.meanR()) << " | " << drift_s << " | "
+           << fmt("%.0f", 100.0 * s.dropped / std::max(s.frames, 1)) << " | "
            << fmt("%.1f", s.ms_neighbourhoods / s.frames) << " | "
            << fmt("%.1f", s.ms_network / s.frames) << " | "
            << fmt("%.1f", s.ms_align / s.frames) << " | " << fmt("%.1f", s.msTotal())
            << " |\n";
-        if (m.kind == "plain" && m.kd == kd) {
+        if (m.kind == "plain" && m.kd == kd && m.prior == 0.0) {
           plain_t[d] = 100 * t.mean;
           by_kind["plain"][0.0].push_back(100 * t.mean);
           time_by_kind["plain"][0.0].push_back(s.msTotal());
-        } else if (m.kind != "plain") {
+        } else if (m.kind != "plain" && m.kind != "pcl" && m.kind != "adaptive") {
           by_kind[m.kind][m.ratio].push_back(100 * t.mean);
           time_by_kind[m.kind][m.ratio].push_back(s.msTotal());
         }
@@ -509,6 +588,73 @@ main(int argc, char** argv)
       // Targets.
       const double plain = plain_t[d];
       const double plain_ms = time_by_kind["plain"][0.0][0];
+      // Paired differences over the frame pairs.
+      {
+        auto centimetres = [&](const std::string& label) {
+          std::vector<double> v = summaries[d][label].rpe_t;
+          for (double& x : v)
+            x *= 100.0;
+          return v;
+        };
+        auto randomMean = [&](double r) { // per frame, over the seeds
+          std::vector<double> mean;
+          for (int seed = 1; seed <= seeds; ++seed) {
+            const std::vector<double> v
+                = centimetres(Method{ "random", r, seed, kd }.label());
+            mean.resize(v.size(), 0.0);
+            for (std::size_t i = 0; i < v.size(); ++i)
+              mean[i] += v[i] / seeds;
+          }
+          return mean;
+        };
+        struct Row {
+          std::string name;
+          std::vector<double> a, b;
+        };
+        std::vector<Row> rows;
+        const std::string plain_label = Method{ "plain", 0.0, 0, kd }.label();
+        const std::vector<double> plain_cm = centimetres(plain_label);
+        for (const Method& m : methods)
+          if (m.label() != plain_label && m.kind != "random")
+            rows.push_back(
+                { m.label() + " − " + plain_label, centimetres(m.label()), plain_cm });
+        for (const double r : { 0.25, 0.5, 0.75 }) {
+          const std::string pct = std::to_string(static_cast<int>(r * 100)) + "%";
+          rows.push_back({ "random " + pct + " (seed mean) − " + plain_label,
+                           randomMean(r),
+                           plain_cm });
+          const std::vector<double> l
+              = centimetres(Method{ "learned", r, 0, kd }.label());
+          rows.push_back({ "learned " + pct + " − random " + pct + " (seed mean)",
+                           l,
+                           randomMean(r) });
+          rows.push_back({ "learned " + pct + " − planarity " + pct,
+                           l,
+                           centimetres(Method{ "planarity", r, 0, kd }.label()) });
+        }
+        for (const Method& m : methods)
+          if (m.kind == "adaptive")
+            for (const double r : { 0.25, 0.5 })
+              rows.push_back({ m.label() + " − learned "
+                                   + std::to_string(static_cast<int>(r * 100)) + "%",
+                               centimetres(m.label()),
+                               centimetres(Method{ "learned", r, 0, kd }.label()) });
+        md << "\nPaired differences of the translational RPE over the frame pairs "
+              "(cm; 95 % percentile bootstrap interval of the mean, 10 000 resamples; "
+              "a difference is measured only when its interval excludes zero):\n\n"
+              "| difference | mean | median | 95 % interval | verdict |\n"
+              "|---|---|---|---|---|\n";
+        for (const Row& row : rows) {
+          const pcl_wgicp::PairedDifference p
+              = pcl_wgicp::pairedDifference(row.a, row.b);
+          md << "| " << row.name << " | " << fmt("%+.3f", p.mean) << " | "
+             << fmt("%+.3f", p.median) << " | [" << fmt("%+.3f", p.low) << ", "
+             << fmt("%+.3f", p.high) << "] | "
+             << (!p.excludesZero() ? "not distinguishable"
+                                   : (p.mean < 0.0 ? "**lower**" : "**higher**"))
+             << " |\n";
+        }
+      }
       md << "\nTargets on " << d << " (mean translational RPE):\n\n";
       for (double r : { 0.25, 0.5, 0.75 }) {
         const double l = curves[d]["learned"][r].mean;

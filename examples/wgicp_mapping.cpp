@@ -13,6 +13,7 @@
  * printed).
  */
 #include "cli_args.h"
+#include "deskew_option.h"
 #include "reference_poses.h"
 
 #include <pcl_wgicp/eval/odometry_metrics.h>
@@ -73,9 +74,11 @@ printHelp(const char* program)
       "(default 10)\n"
       "  -keyframe_distance <m> a new keyframe after this distance (default 1)\n"
       "  -keyframe_angle <deg>  ... or this rotation (default 10)\n"
-      "  -deskew                motion-compensate raw spinning-lidar scans (KITTI "
-      "HDL-64E timing)\n"
-      "  -frame_period <s>      seconds between frames, for -deskew (default: from "
+      "  -deskew <auto|on|off>  motion-compensate raw spinning-lidar scans (KITTI "
+      "HDL-64E timing);\n"
+      "                         auto (default): when the first frame is a full raw "
+      "sweep; -no_deskew = off\n"
+      "  -frame_period <s>      seconds between frames, for deskewing (default: from "
       "times.txt, else 0.1)\n"
       "  -no_loops              no loop closure\n"
       "  -loop_distance <d>     Scan Context distance of loop candidates (default "
@@ -306,7 +309,7 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-threads", threads);
     double frame_period = 0.0;
     cli::parseArgument(argc, argv, "-frame_period", frame_period);
-    o.deskew = pcl::console::find_switch(argc, argv, "-deskew");
+    const cli::DeskewMode deskew_mode = cli::parseDeskew(argc, argv);
     if (!(map_voxel > 0.0))
       failWith("-map_voxel must be > 0");
     if (max_frames < 0 || threads < 0 || keyframes < 0 || separation < 1)
@@ -333,15 +336,9 @@ main(int argc, char** argv)
       failWith(sequence.getFolder() + " has fewer than 2 frames");
     if (frame_period < 0.0 || !std::isfinite(frame_period))
       failWith("-frame_period must be > 0");
-    if (frame_period == 0.0) { // the median interval of times.txt (0.1 s without)
-      const auto times = pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), n);
-      std::vector<double> dt;
-      for (std::size_t i = 1; i < times.size(); ++i)
-        dt.push_back(times[i] - times[i - 1]);
-      std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
-      frame_period = dt[dt.size() / 2] > 0.0 ? dt[dt.size() / 2] : 0.1;
-    }
-    o.frame_period = frame_period;
+    o.frame_period = cli::resolveFramePeriod(frame_period, sequence.getFolder(), n);
+    const auto first_cloud = sequence.load(0);
+    o.deskew = cli::resolveDeskew(deskew_mode, *first_cloud);
     poses_path = cli::findReferencePoses(poses_path, folder, sequence.getFolder());
     std::unique_ptr<pcl_wgicp::PoseVector> reference;
     if (!poses_path.empty())
@@ -360,9 +357,9 @@ main(int argc, char** argv)
         "voxel %.2f m, %s, %s, keyframes %d (every %.1f m / %.0f deg), loops "
         "%s, %s\n",
         o.voxel_size,
-        o.deskew ? ("deskewed (frames " + std::to_string(o.frame_period) + " s apart)")
-                       .c_str()
-                 : "not deskewed",
+        (cli::describeDeskew(deskew_mode, o.deskew)
+         + (o.deskew ? ", frames " + std::to_string(o.frame_period) + " s apart" : ""))
+            .c_str(),
         keyframes > 0 ? "scan-to-map" : "frame-to-frame",
         keyframes,
         o.keyframe_distance,
@@ -377,7 +374,7 @@ main(int argc, char** argv)
     const auto start = Clock::now();
     for (std::size_t i = 0; i < n; ++i) {
       const auto t = Clock::now();
-      const auto cloud = sequence.load(i);
+      const auto cloud = i == 0 ? first_cloud : sequence.load(i);
       ms_load += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
       try {
         mapper.addFrame(cloud);

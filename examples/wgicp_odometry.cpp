@@ -20,6 +20,7 @@
  * translational error of every frame against the distance travelled.
  */
 #include "cli_args.h"
+#include "deskew_option.h"
 #include "reference_poses.h"
 
 #include <pcl_wgicp/common/threads.h>
@@ -87,10 +88,20 @@ printHelp(const char* program)
       "coordinates\n"
       "                        (default: poses.txt or poses_reference.txt beside the "
       "frames)\n"
-      "  -max_frames <n>       use only the first n frames\n"
-      "  -deskew               motion-compensate raw spinning-lidar scans (KITTI "
-      "HDL-64E timing)\n"
-      "  -frame_period <s>     seconds between frames, for -deskew (default 0.1)\n"
+      "  -first <i>            start at frame i (default 0)\n"
+      "  -max_frames <n>       use only n frames\n"
+      "  -deskew <auto|on|off> motion-compensate raw spinning-lidar scans (KITTI "
+      "HDL-64E timing);\n"
+      "                        auto (default): when the first frame is a full raw "
+      "sweep; -no_deskew = off\n"
+      "  -frame_period <s>     seconds between frames, for deskewing (default: from "
+      "times.txt, else 0.1)\n"
+      "  -motion_prior <a>     keep weakly constrained directions near the "
+      "constant-velocity guess\n"
+      "                        (weight a x the data's mean information; default 0 = "
+      "off)\n"
+      "  -rejection_threshold <w>  also drop the points weighted below w (adaptive "
+      "rejection, needs -model)\n"
       "  -compare              also run pcl::GeneralizedIterativeClosestPoint (and, "
       "with -model,\n"
       "                        our registration without weights) on the same frames\n"
@@ -114,27 +125,21 @@ struct Method {
   pcl_wgicp::PoseVector poses;
 };
 
+/** An odometry with the common options, for one method (model and rejection apply
+ * to the weighted one only). */
 std::shared_ptr<Odometry>
-makeOdometry(pcl_wgicp::odometry::RegistrationMethod method,
-             const std::string& model,
-             double voxel,
-             double rejection,
-             int kd,
-             double max_corr,
-             int threads,
-             double deskew_period)
+makeOdometry(pcl_wgicp::odometry::OdometryOptions o,
+             pcl_wgicp::odometry::RegistrationMethod method,
+             bool weighted)
 {
-  pcl_wgicp::odometry::OdometryOptions o;
-  o.deskew = deskew_period > 0.0;
-  if (o.deskew)
-    o.frame_period = deskew_period;
   o.method = method;
-  o.voxel_size = voxel;
-  o.model = model;
-  o.rejection_ratio = rejection;
-  o.soft_correspondences = kd;
-  o.max_correspondence_distance = max_corr;
-  o.threads = threads;
+  if (!weighted) {
+    o.model.clear();
+    o.rejection_ratio = 0.0;
+    o.rejection_threshold = 0.0;
+  }
+  if (method == pcl_wgicp::odometry::RegistrationMethod::PCL_GICP)
+    o.motion_prior = 0.0;
   return std::make_shared<Odometry>(o);
 }
 
@@ -257,15 +262,27 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-kd", kd);
     cli::parseArgument(argc, argv, "-threads", threads);
     cli::parseArgument(argc, argv, "-max_frames", max_frames);
+    int first = 0;
+    cli::parseArgument(argc, argv, "-first", first);
+    if (first < 0)
+      failWith("-first must not be negative");
     cli::parseArgument(argc, argv, "-model", model);
     cli::parseArgument(argc, argv, "-poses", poses_path);
     cli::parseArgument(argc, argv, "-out", out);
-    double frame_period = 0.1;
+    double frame_period = 0.0;
     cli::parseArgument(argc, argv, "-frame_period", frame_period);
-    if (!(frame_period > 0.0 && frame_period < 10.0))
+    if (!(frame_period >= 0.0 && frame_period < 10.0))
       failWith("-frame_period must be in (0, 10) s");
-    const double deskew_period
-        = pcl::console::find_switch(argc, argv, "-deskew") ? frame_period : 0.0;
+    const cli::DeskewMode deskew_mode = cli::parseDeskew(argc, argv);
+    double motion_prior = 0.0, rejection_threshold = 0.0;
+    cli::parseArgument(argc, argv, "-motion_prior", motion_prior);
+    cli::parseArgument(argc, argv, "-rejection_threshold", rejection_threshold);
+    if (!(motion_prior >= 0.0 && motion_prior <= 1e6))
+      failWith("-motion_prior must be in [0, 1e6]");
+    if (!(rejection_threshold >= 0.0 && rejection_threshold < 1.0))
+      failWith("-rejection_threshold must be in [0, 1)");
+    if (rejection_threshold > 0.0 && model.empty())
+      failWith("-rejection_threshold needs -model (weights to reject by)");
     const bool compare = pcl::console::find_switch(argc, argv, "-compare");
     if (!(voxel > 0.0 && voxel <= 10.0))
       failWith("-voxel must be in (0, 10] m");
@@ -284,54 +301,49 @@ main(int argc, char** argv)
     omp_set_num_threads(threads);
 
     const pcl_wgicp::LidarSequence sequence(folder);
-    std::size_t n = sequence.size();
+    const std::size_t offset = static_cast<std::size_t>(first);
+    std::size_t n = sequence.size() > offset ? sequence.size() - offset : 0;
     if (max_frames > 0)
       n = std::min<std::size_t>(n, static_cast<std::size_t>(max_frames));
     if (n < 2)
-      failWith(sequence.getFolder() + " has fewer than 2 frames to register");
+      failWith(sequence.getFolder() + " has fewer than 2 frames to register"
+               + (offset > 0 ? " from -first " + std::to_string(offset) : ""));
+    const Cloud::Ptr first_cloud = sequence.load(offset);
+    const bool deskew = cli::resolveDeskew(deskew_mode, *first_cloud);
+    frame_period = cli::resolveFramePeriod(frame_period, sequence.getFolder(), n);
 
     poses_path = cli::findReferencePoses(poses_path, folder, sequence.getFolder());
     std::unique_ptr<pcl_wgicp::PoseVector> reference;
     if (!poses_path.empty())
       reference.reset(
-          new pcl_wgicp::PoseVector(cli::loadReferencePoses(poses_path, n)));
+          new pcl_wgicp::PoseVector(cli::loadReferencePoses(poses_path, n, offset)));
 
     using pcl_wgicp::odometry::RegistrationMethod;
+    pcl_wgicp::odometry::OdometryOptions options;
+    options.deskew = deskew;
+    options.frame_period = frame_period;
+    options.voxel_size = voxel;
+    options.model = model;
+    options.rejection_ratio = rejection;
+    options.rejection_threshold = rejection_threshold;
+    options.motion_prior = motion_prior;
+    options.soft_correspondences = kd;
+    options.max_correspondence_distance = max_corr;
+    options.threads = threads;
     std::vector<Method> methods;
     methods.push_back({ model.empty() ? "wgicp" : "wgicp_weighted",
                         { 30, 90, 220 },
-                        makeOdometry(RegistrationMethod::WGICP,
-                                     model,
-                                     voxel,
-                                     rejection,
-                                     kd,
-                                     max_corr,
-                                     threads,
-                                     deskew_period),
+                        makeOdometry(options, RegistrationMethod::WGICP, true),
                         {} });
     if (compare) {
       methods.push_back({ "pcl_gicp",
                           { 220, 40, 40 },
-                          makeOdometry(RegistrationMethod::PCL_GICP,
-                                       "",
-                                       voxel,
-                                       0.0,
-                                       kd,
-                                       max_corr,
-                                       threads,
-                                       deskew_period),
+                          makeOdometry(options, RegistrationMethod::PCL_GICP, false),
                           {} });
       if (!model.empty())
         methods.push_back({ "wgicp_unweighted",
                             { 20, 170, 60 },
-                            makeOdometry(RegistrationMethod::WGICP,
-                                         "",
-                                         voxel,
-                                         0.0,
-                                         kd,
-                                         max_corr,
-                                         threads,
-                                         deskew_period),
+                            makeOdometry(options, RegistrationMethod::WGICP, false),
                             {} });
     }
     std::printf("sequence: %s (%zu of %zu frames, %s)\n",
@@ -352,6 +364,16 @@ main(int argc, char** argv)
             ? "no weights"
             : ("model " + model + ", rejection " + std::to_string(rejection)).c_str(),
         threads);
+    std::printf(
+        "scans: %s%s%s\n",
+        (cli::describeDeskew(deskew_mode, deskew)
+         + (deskew ? ", frames " + formatValue(frame_period, "%.3g") + " s apart" : ""))
+            .c_str(),
+        motion_prior > 0.0 ? (", motion prior " + std::to_string(motion_prior)).c_str()
+                           : "",
+        rejection_threshold > 0.0
+            ? (", rejection threshold " + std::to_string(rejection_threshold)).c_str()
+            : "");
 
     std::vector<double> ms_load(n);
     std::vector<std::string> file_names(n);
@@ -359,14 +381,15 @@ main(int argc, char** argv)
     for (std::size_t i = 0; i < n; ++i) {
       const auto frame_start = Clock::now();
       const auto t = Clock::now();
-      const Cloud::Ptr cloud = sequence.load(i);
+      const Cloud::Ptr cloud = i == 0 ? first_cloud : sequence.load(offset + i);
       ms_load[i] = msSince(t);
-      file_names[i] = fs::path(sequence.getFramePaths()[i]).filename().string();
+      file_names[i]
+          = fs::path(sequence.getFramePaths()[offset + i]).filename().string();
       for (Method& m : methods) {
         try {
           m.poses.push_back(m.odometry->addFrame(cloud).pose);
         } catch (const pcl_wgicp::odometry::OdometryError& e) {
-          failWith(sequence.getFramePaths()[i] + ": " + e.what()
+          failWith(sequence.getFramePaths()[offset + i] + ": " + e.what()
                    + "; use a smaller -voxel");
         }
       }
@@ -412,7 +435,7 @@ main(int argc, char** argv)
       double pre = 0, inf = 0, aln = 0;
       std::size_t failed = 0;
       for (const pcl_wgicp::odometry::FrameRecord& r : m.odometry->getRecords()) {
-        pre += r.ms.downsample;
+        pre += r.ms.deskew + r.ms.downsample;
         inf += r.ms.neighbourhoods + r.ms.network;
         aln += r.ms.registration;
         failed += r.converged ? 0 : 1;

@@ -7,6 +7,14 @@
  * sim00/labels/NNNNNN.label (uint8 per point: 0 static, 1 moving object),
  * sim00/poses.txt (pose of frame i in frame 0's lidar coordinates, exact),
  * sim00/times.txt.
+ *
+ * Scans are instantaneous by default. KITTI's raw scans are taken over one 0.1 s
+ * revolution while the car moves: -sweep 0.1 simulates that distortion (each point in
+ * the sensor frame of its own time; poses.txt stays the pose at mid-sweep, when the
+ * lidar faces forward, which core::SweepMotion deskews to). -traffic n adds n cars that
+ * drive with the ego car, ahead, behind and beside it, 2-3 m apart.
+ *
+ *   wgicp_simulate -out raw00 -frames 100 -sweep 0.1 -traffic 8
  */
 #include "cli_args.h"
 
@@ -52,6 +60,13 @@ printHelp(const char* program)
               "  -slope <s>             ground slope, rise per metre (default 0.02)\n"
               "  -static                no moving cars or pedestrians\n"
               "  -no_trees              no vegetation\n"
+              "  -sweep <period s>      seconds per lidar revolution, motion-distorted "
+              "scans (default 0:\n"
+              "                         instantaneous; KITTI raw scans correspond to "
+              "-sweep 0.1); at most 0.1\n"
+              "  -traffic <n>           n cars (0-100) moving with the ego car, ahead, "
+              "behind and beside it\n"
+              "                         at 2-3 m gaps, also with -static (default 0)\n"
               "  -threads <n>           OpenMP threads (default: all cores; output "
               "does not depend on it)\n"
               "  -h                     this help\n",
@@ -110,6 +125,8 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-noise", params.lidar.range_noise_stddev);
     cli::parseArgument(argc, argv, "-dropout", params.lidar.dropout_probability);
     cli::parseArgument(argc, argv, "-slope", params.scene.ground_slope);
+    cli::parseArgument(argc, argv, "-sweep", params.sweep_period);
+    cli::parseArgument(argc, argv, "-traffic", params.scene.traffic_vehicles);
     params.scene.dynamic_objects = !pcl::console::find_switch(argc, argv, "-static");
     params.scene.vegetation = !pcl::console::find_switch(argc, argv, "-no_trees");
     params.seed = static_cast<std::uint64_t>(seed);
@@ -130,6 +147,11 @@ main(int argc, char** argv)
       failWith("-dropout must be in [0, 1)");
     if (!(std::abs(params.scene.ground_slope) <= 0.2))
       failWith("-slope must be within +-0.2");
+    if (!(params.sweep_period >= 0.0
+          && params.sweep_period <= 1.0 / params.frame_rate_hz))
+      failWith("-sweep must be in [0, 0.1] s (at most one frame interval at 10 Hz)");
+    if (params.scene.traffic_vehicles < 0 || params.scene.traffic_vehicles > 100)
+      failWith("-traffic must be between 0 and 100 vehicles");
     if (threads < 0)
       failWith("-threads must not be negative");
     if (!calib.empty() && trajectory.empty())
@@ -166,12 +188,17 @@ main(int argc, char** argv)
 
     const auto t0 = std::chrono::steady_clock::now();
     const pcl_wgicp::LidarSimulator simulator(path, params);
-    std::printf("scene: %zu static primitives, %zu moving objects; lidar: %d beams x "
-                "%d columns\n",
+    char timing[64] = "instantaneous scans";
+    if (params.sweep_period > 0.0)
+      std::snprintf(timing, sizeof timing, "%g s sweeps", params.sweep_period);
+    std::printf("scene: %zu static primitives, %zu moving objects (%d in traffic); "
+                "lidar: %d beams x %d columns, %s\n",
                 simulator.getNumStaticPrimitives(),
                 simulator.getNumMovingObjects(),
+                params.scene.traffic_vehicles,
                 params.lidar.num_beams,
-                params.lidar.numColumns());
+                params.lidar.numColumns(),
+                timing);
     pcl_wgicp::writeSimulatedSequence(
         simulator, out, [&](std::size_t done, std::size_t total) {
           showProgress(

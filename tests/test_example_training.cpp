@@ -109,18 +109,22 @@ TEST(ExampleTraining, TinyTrainThenEvaluate)
                                        "-threads",
                                        "2" });
   ASSERT_EQ(eval.status, 0) << eval.output;
-  // 2 plain + 4 learned + 3 learned_rank + 3 random + 3 planarity rows, and a header.
-  EXPECT_EQ(readLines(dir / "r/summary.csv").size(), 16u);
+  // 2 plain + pcl::GICP + plain with the motion prior + 4 learned + 3 learned_rank +
+  // 3 random + 3 planarity + 1 adaptive rows, and a header.
+  EXPECT_EQ(readLines(dir / "r/summary.csv").size(), 19u);
   std::stringstream md;
   md << std::ifstream(dir / "r/summary.md").rdbuf();
   EXPECT_NE(md.str().find("Targets on simulated"), std::string::npos);
   EXPECT_NE(md.str().find("| learned 50% |"), std::string::npos);
+  EXPECT_NE(md.str().find("| learned 25% − random 25% (seed mean) |"),
+            std::string::npos);
+  EXPECT_NE(md.str().find("| pcl::GICP − plain (k_d 3) |"), std::string::npos);
   std::stringstream svg;
   svg << std::ifstream(dir / "r/error_vs_rejection.svg").rdbuf();
   // An SVG document: Cairo writes the XML declaration, then the <svg> element.
   EXPECT_EQ(svg.str().rfind("<?xml", 0), 0u);
   EXPECT_NE(svg.str().find("<svg"), std::string::npos);
   EXPECT_NE(svg.str().find("</svg>"), std::string::npos);
-  // 3 drives x 2 pairs x 15 methods, and a header.
-  EXPECT_EQ(readLines(dir / "r/per_frame.csv").size(), 91u);
+  // 3 drives x 2 pairs x 18 methods, and a header.
+  EXPECT_EQ(readLines(dir / "r/per_frame.csv").size(), 109u);
 }

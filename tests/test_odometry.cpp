@@ -244,3 +244,27 @@ TEST(Odometry, PclGicpBaselineFollowsTheTruth)
   EXPECT_LT(end.translation_m, 0.1);
   EXPECT_GT(records.back().iterations, 0);
 }
+
+TEST(Odometry, RecognisesARawSpinningSweep)
+{
+  // A simulated revolution is one; half of it, a sparse copy or a cloud seen from
+  // elsewhere is not.
+  const CloudI& scan = *drive().scans[0];
+  ASSERT_GT(scan.size(), 20000u);
+  EXPECT_TRUE(odometry::looksLikeSpinningSweep(scan));
+  CloudI front, sparse, moved;
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const pcl::PointXYZI& p = scan[i];
+    if (p.x > 0.0f)
+      front.push_back(p);
+    if (i % 8 == 0)
+      sparse.push_back(p);
+    pcl::PointXYZI q = p;
+    q.x += 200.0f; // the sensor is far outside the cloud
+    moved.push_back(q);
+  }
+  EXPECT_FALSE(odometry::looksLikeSpinningSweep(front));
+  EXPECT_FALSE(odometry::looksLikeSpinningSweep(sparse));
+  EXPECT_FALSE(odometry::looksLikeSpinningSweep(moved));
+  EXPECT_FALSE(odometry::looksLikeSpinningSweep(CloudI()));
+}

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <random>
 #include <stdexcept>
 
 using pcl_wgicp::PoseVector;
@@ -397,4 +398,50 @@ TEST(OdometryMetrics, SummaryAndBadInput)
   EXPECT_THROW(pcl_wgicp::computeAbsoluteTrajectoryError(a, b), std::invalid_argument);
   EXPECT_THROW(pcl_wgicp::computeSegmentErrors(a, a, { 1.0 }, 0),
                std::invalid_argument);
+}
+
+TEST(OdometryMetrics, PairedDifferenceWithItsBootstrapInterval)
+{
+  // A constant difference has a zero-width interval at it.
+  const std::vector<double> base{ 1.0, 2.0, 3.0, 4.0 };
+  std::vector<double> shifted = base;
+  for (double& v : shifted)
+    v += 0.5;
+  const pcl_wgicp::PairedDifference c = pcl_wgicp::pairedDifference(shifted, base);
+  EXPECT_DOUBLE_EQ(c.mean, 0.5);
+  EXPECT_DOUBLE_EQ(c.median, 0.5);
+  EXPECT_NEAR(c.low, 0.5, 1e-12);
+  EXPECT_NEAR(c.high, 0.5, 1e-12);
+  EXPECT_TRUE(c.excludesZero());
+
+  // Normal differences: the interval is close to mean +- 1.96 sd / sqrt(n).
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.2, 1.0);
+  std::vector<double> a(400), b(400, 0.0);
+  for (double& v : a)
+    v = noise(rng);
+  const pcl_wgicp::PairedDifference d = pcl_wgicp::pairedDifference(a, b);
+  double sd = 0.0;
+  for (const double v : a)
+    sd += (v - d.mean) * (v - d.mean);
+  sd = std::sqrt(sd / (a.size() - 1));
+  const double half = 1.96 * sd / std::sqrt(static_cast<double>(a.size()));
+  EXPECT_NEAR(d.low, d.mean - half, 0.15 * half);
+  EXPECT_NEAR(d.high, d.mean + half, 0.15 * half);
+  EXPECT_EQ(d.count, 400u);
+  // Deterministic from its seed; another seed moves the bounds only a little.
+  const pcl_wgicp::PairedDifference again = pcl_wgicp::pairedDifference(a, b);
+  EXPECT_EQ(again.low, d.low);
+  EXPECT_EQ(again.high, d.high);
+  const pcl_wgicp::PairedDifference other = pcl_wgicp::pairedDifference(a, b, 10000, 7);
+  EXPECT_NEAR(other.low, d.low, 0.1 * half);
+
+  // Non-finite pairs are left out; nothing finite gives NaN; bad input throws.
+  std::vector<double> with_nan = shifted;
+  with_nan[1] = std::nan("");
+  EXPECT_EQ(pcl_wgicp::pairedDifference(with_nan, base).count, 3u);
+  EXPECT_TRUE(std::isnan(pcl_wgicp::pairedDifference({}, {}).mean));
+  EXPECT_THROW(pcl_wgicp::pairedDifference({ 1.0 }, { 1.0, 2.0 }),
+               std::invalid_argument);
+  EXPECT_THROW(pcl_wgicp::pairedDifference(base, base, 0), std::invalid_argument);
 }

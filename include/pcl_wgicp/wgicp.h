@@ -179,6 +179,36 @@ public:
     return core_.settings().rejection_ratio;
   }
 
+  /** \brief Adaptive rejection: each cloud also drops its points weighted below
+   * threshold (in [0, 1); default 0 = off), so a frame drops
+   * max(getRejectionRatio(), its fraction below the threshold), at most
+   * core::kMaxAdaptiveRejection (90 %) of its points. Without weights (all 1)
+   * nothing is dropped by it. */
+  inline void setRejectionThreshold(double threshold)
+  {
+    core_.settings().rejection_threshold = threshold;
+  }
+  inline double getRejectionThreshold() const
+  {
+    return core_.settings().rejection_threshold;
+  }
+
+  /** \brief Motion prior around the guess given to align() (e.g. a constant-velocity
+   * prediction): alpha >= 0 (default 0 = off) adds r^T W r to the cost, r the
+   * rotation (log, radians) and translation (metres) from the guess, W = alpha times
+   * the data's mean information per rotation and per translation direction at the
+   * guess. Directions the scene constrains well barely move; weakly constrained ones
+   * (a corridor's axis, a straight road) stay near the guess. getFinalHessian() stays
+   * the data's; computeGradients() refuses a pose estimated with a prior. */
+  inline void setMotionPrior(double alpha)
+  {
+    core_.settings().motion_prior = alpha;
+  }
+  inline double getMotionPrior() const
+  {
+    return core_.settings().motion_prior;
+  }
+
   /** \brief Number k_d of target neighbours per source point: 1 (default) is
    * GICP's hard nearest neighbour, >= 2 the paper's soft correspondences. */
   inline void setSoftCorrespondences(int k_d)

@@ -121,10 +121,19 @@ CloudState::searchTree() const
 std::vector<int>
 rejectLowest(const std::vector<int>& candidates,
              const std::vector<double>& weights,
-             double ratio)
+             double ratio,
+             double threshold,
+             double max_fraction)
 {
-  const std::size_t drop = static_cast<std::size_t>(
-      std::floor(ratio * static_cast<double>(candidates.size())));
+  const double n = static_cast<double>(candidates.size());
+  std::size_t drop = static_cast<std::size_t>(std::floor(ratio * n));
+  if (threshold > 0.0) {
+    std::size_t below = 0;
+    for (const int i : candidates)
+      below += weights[i] < threshold ? 1 : 0;
+    below = std::min(below, static_cast<std::size_t>(std::floor(max_fraction * n)));
+    drop = std::max(drop, below);
+  }
   if (drop == 0)
     return candidates;
   std::vector<int> order(candidates.size());

@@ -53,6 +53,11 @@ checkSettings(const WeightedGicpSettings& s)
   if (!(s.rejection_ratio >= 0.0 && s.rejection_ratio < 1.0))
     return "the rejection ratio " + std::to_string(s.rejection_ratio)
            + " is outside [0, 1)";
+  if (!(s.rejection_threshold >= 0.0 && s.rejection_threshold < 1.0))
+    return "the rejection threshold " + std::to_string(s.rejection_threshold)
+           + " is outside [0, 1)";
+  if (!(s.motion_prior >= 0.0) || !std::isfinite(s.motion_prior))
+    return "the motion prior weight must be finite and not negative";
   if (s.soft_correspondences < 1)
     return "the number of soft correspondences must be at least 1";
   if (!(s.tau > 0.0) || !std::isfinite(s.tau))
@@ -128,7 +133,11 @@ WeightedGicp::prepareTarget(std::string& error)
     return false;
 
   const std::vector<int> candidates = finiteIndices(t);
-  t.active = rejectLowest(candidates, t.weights, settings_.rejection_ratio);
+  t.active = rejectLowest(candidates,
+                          t.weights,
+                          settings_.rejection_ratio,
+                          settings_.rejection_threshold,
+                          kMaxAdaptiveRejection);
   t.is_active.assign(t.points.size(), 0);
   for (int j : t.active)
     t.is_active[j] = 1;
@@ -198,7 +207,11 @@ WeightedGicp::prepareSource(const std::vector<int>& source_indices, std::string&
     if (s.points[index].allFinite())
       candidates.push_back(index);
   }
-  s.active = rejectLowest(candidates, s.weights, settings_.rejection_ratio);
+  s.active = rejectLowest(candidates,
+                          s.weights,
+                          settings_.rejection_ratio,
+                          settings_.rejection_threshold,
+                          kMaxAdaptiveRejection);
   if (s.active.size() < static_cast<std::size_t>(settings_.min_correspondences)) {
     error = "only " + std::to_string(s.active.size())
             + " usable source points (at least "
@@ -276,6 +289,9 @@ WeightedGicp::align(const Eigen::Matrix4d& guess,
   lm.rotation_epsilon = settings_.rotation_epsilon;
   lm.translation_epsilon = settings_.translation_epsilon;
   lm.min_pairs = std::max(1, settings_.min_correspondences);
+  lm.prior_weight = settings_.motion_prior;
+  lm.prior_mean = guess;
+  prior_on_ = settings_.motion_prior > 0.0;
   const LmResult lm_result = solveLevenbergMarquardt(factor, guess, lm);
 
   result.iterations = lm_result.iterations;
@@ -321,6 +337,12 @@ WeightedGicp::implicitGradient(
   if (last_status_ != LmStatus::converged) {
     why = std::string("align() was not called or did not converge (")
           + toString(last_status_) + ")";
+    return false;
+  }
+  if (prior_on_) {
+    why = "the pose was estimated with a motion prior (setMotionPrior); implicit "
+          "gradients are of the data's fixed point only: align with a prior weight of "
+          "0";
     return false;
   }
   const std::size_t n = source_.points.size(), m = target_.points.size();

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -255,6 +256,53 @@ summarizeErrors(const std::vector<double>& errors)
   s.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
   s.max = sorted.back();
   return s;
+}
+
+PairedDifference
+pairedDifference(const std::vector<double>& a,
+                 const std::vector<double>& b,
+                 int resamples,
+                 unsigned seed)
+{
+  if (a.size() != b.size())
+    throw std::invalid_argument("pairedDifference: " + std::to_string(a.size())
+                                + " values against " + std::to_string(b.size()));
+  if (resamples < 1)
+    throw std::invalid_argument("pairedDifference: resamples must be at least 1");
+  std::vector<double> d;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (std::isfinite(a[i]) && std::isfinite(b[i]))
+      d.push_back(a[i] - b[i]);
+  PairedDifference out;
+  out.count = d.size();
+  if (d.empty()) {
+    out.mean = out.median = out.low = out.high
+        = std::numeric_limits<double>::quiet_NaN();
+    return out;
+  }
+  const ErrorSummary summary = summarizeErrors(d);
+  out.mean = summary.mean;
+  out.median = summary.median;
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, d.size() - 1);
+  std::vector<double> means(static_cast<std::size_t>(resamples));
+  for (double& m : means) {
+    double sum = 0.0;
+    for (std::size_t k = 0; k < d.size(); ++k)
+      sum += d[pick(rng)];
+    m = sum / static_cast<double>(d.size());
+  }
+  std::sort(means.begin(), means.end());
+  auto percentile = [&](double q) {
+    const double position = q * static_cast<double>(means.size() - 1);
+    const std::size_t below = static_cast<std::size_t>(std::floor(position));
+    const std::size_t above = std::min(below + 1, means.size() - 1);
+    const double f = position - static_cast<double>(below);
+    return (1.0 - f) * means[below] + f * means[above];
+  };
+  out.low = percentile(0.025);
+  out.high = percentile(0.975);
+  return out;
 }
 
 } // namespace pcl_wgicp

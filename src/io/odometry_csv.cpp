@@ -56,7 +56,7 @@ saveOdometryFramesCsv(const std::string& path,
                   rr,
                   r.points,
                   ms_load[i],
-                  r.ms.downsample,
+                  r.ms.deskew + r.ms.downsample,
                   r.ms.neighbourhoods + r.ms.network,
                   r.ms.registration);
     out << line;

@@ -19,6 +19,7 @@
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/registration/gicp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -65,16 +66,22 @@ checkOptions(const OdometryOptions& o)
   if (!(o.voxel_size >= 0.0) || o.covariance_neighbours < 3
       || o.soft_correspondences < 1 || !(o.soft_scale > 0.0)
       || !(o.max_correspondence_distance > 0.0)
-      || !(o.rejection_ratio >= 0.0 && o.rejection_ratio < 1.0) || o.threads < 0
+      || !(o.rejection_ratio >= 0.0 && o.rejection_ratio < 1.0)
+      || !(o.rejection_threshold >= 0.0 && o.rejection_threshold < 1.0)
+      || !(o.motion_prior >= 0.0 && std::isfinite(o.motion_prior)) || o.threads < 0
       || o.local_map_keyframes < 0 || !(o.keyframe_distance >= 0.0)
       || !(o.keyframe_angle_deg >= 0.0) || !(o.frame_period > 0.0)
       || !(o.sweep.period > 0.0))
     throw OdometryError(
         "OdometryOptions: voxel_size >= 0, covariance_neighbours >= 3, "
         "soft_correspondences >= 1, soft_scale > 0, "
-        "max_correspondence_distance > 0, rejection_ratio in [0, 1), "
+        "max_correspondence_distance > 0, rejection_ratio and rejection_threshold "
+        "in [0, 1), a finite motion_prior >= 0, "
         "threads >= 0, local_map_keyframes >= 0, keyframe_distance >= 0, "
         "keyframe_angle_deg >= 0 and sweep and frame periods > 0 are required");
+  if (o.method == RegistrationMethod::PCL_GICP && o.motion_prior > 0.0)
+    throw OdometryError(
+        "OdometryOptions: pcl::GeneralizedIterativeClosestPoint has no motion prior");
   if (o.method == RegistrationMethod::PCL_GICP && !o.model.empty())
     throw OdometryError(
         "OdometryOptions: pcl::GeneralizedIterativeClosestPoint takes no "
@@ -124,6 +131,8 @@ Odometry<PointT, Scalar>::Odometry(const OdometryOptions& options)
   reg.setSoftCorrespondenceScale(options_.soft_scale);
   reg.setMaxCorrespondenceDistance(options_.max_correspondence_distance);
   reg.setRejectionRatio(options_.rejection_ratio);
+  reg.setRejectionThreshold(options_.rejection_threshold);
+  reg.setMotionPrior(options_.motion_prior);
   if (options_.method == RegistrationMethod::PCL_GICP) {
     impl_->pcl_gicp.reset(new CountingRegistration<
                           pcl::GeneralizedIterativeClosestPoint<PointT, PointT>>);
@@ -448,8 +457,34 @@ Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
   reg.swapSourceAndTarget();
 }
 
+template <typename PointT>
+bool
+looksLikeSpinningSweep(const pcl::PointCloud<PointT>& cloud)
+{
+  constexpr std::size_t kMinPoints = 10000;
+  constexpr int kMinSectors = 350;
+  if (cloud.size() < kMinPoints)
+    return false;
+  std::vector<char> sector(360, 0);
+  std::size_t finite = 0;
+  for (const PointT& p : cloud) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      continue;
+    ++finite;
+    const double h2 = static_cast<double>(p.x) * p.x + static_cast<double>(p.y) * p.y;
+    if (h2 < 1.0)
+      continue;
+    const double degrees = std::atan2(p.y, p.x) * (180.0 / M_PI) + 180.0;
+    sector[std::min(359, std::max(0, static_cast<int>(degrees)))] = 1;
+  }
+  return finite >= kMinPoints
+         && std::count(sector.begin(), sector.end(), 1) >= kMinSectors;
+}
+
 template class Odometry<pcl::PointXYZ, double>;
 template class Odometry<pcl::PointXYZI, float>;
+template bool looksLikeSpinningSweep(const pcl::PointCloud<pcl::PointXYZ>&);
+template bool looksLikeSpinningSweep(const pcl::PointCloud<pcl::PointXYZI>&);
 
 } // namespace odometry
 } // namespace pcl_wgicp

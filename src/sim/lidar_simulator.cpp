@@ -24,6 +24,26 @@ struct LidarSimulator::Impl {
   PoseVector sensor_poses; // world
   std::unique_ptr<StreetScene> scene;
   std::unique_ptr<RayCaster> caster;
+
+  /** The sensor's motion around frame i: the intervals before and after it (the first
+   * and last frame extrapolate with their neighbour's, a single frame stands still). */
+  SensorSweep sweepOf(std::size_t i) const
+  {
+    SensorSweep sweep;
+    sweep.period = params.sweep_period;
+    sweep.frame_period = 1.0 / params.frame_rate_hz;
+    const std::size_t n = sensor_poses.size();
+    auto relative = [&](std::size_t a) { // T_a_(a+1)
+      Eigen::Matrix4d T = sensor_poses.at(a).inverse() * sensor_poses.at(a + 1);
+      T.row(3) << 0, 0, 0, 1;
+      return T;
+    };
+    if (n < 2)
+      return sweep;
+    sweep.before = relative(i > 0 ? i - 1 : 0);
+    sweep.after = relative(i + 1 < n ? i : n - 2);
+    return sweep;
+  }
 };
 
 LidarSimulator::LidarSimulator(const PoseVector& path,
@@ -44,6 +64,20 @@ LidarSimulator::LidarSimulator(const PoseVector& path,
     throw std::invalid_argument(
         "pcl_wgicp::LidarSimulator: invalid lidar model, frame rate or "
         "sensor height");
+  if (!(parameters.sweep_period >= 0.0)
+      || parameters.sweep_period > (1.0 + 1e-12) / parameters.frame_rate_hz)
+    throw std::invalid_argument(
+        "pcl_wgicp::LidarSimulator: sweep_period must be in [0, "
+        "1 / frame_rate_hz] seconds");
+  const SceneParameters& sc = parameters.scene;
+  if (sc.traffic_vehicles < 0 || sc.traffic_vehicles > 100
+      || !(sc.traffic_gap_min > 0.0) || !(sc.traffic_gap_max >= sc.traffic_gap_min)
+      || !(sc.traffic_gap_max <= 50.0) || !(sc.traffic_drift >= 0.0)
+      || !(2.0 * sc.traffic_drift < sc.traffic_gap_min)
+      || !(sc.traffic_drift_period > 0.0) || !std::isfinite(sc.traffic_drift_period))
+    throw std::invalid_argument(
+        "pcl_wgicp::LidarSimulator: traffic needs 0-100 vehicles, gaps 0 < min <= max "
+        "<= 50 m, a drift below half the smallest gap and a finite drift period > 0");
 
   // Ground plane through the first path position, rising ground_slope along
   // slope_direction.
@@ -87,8 +121,12 @@ LidarSimulator::LidarSimulator(const PoseVector& path,
   extended.insert(extended.end(), centre.begin(), centre.end());
   for (double d = 2.0; d <= kExtension; d += 2.0)
     extended.push_back(centre.back() + d * heading(path.size() - 1));
-  m.scene.reset(
-      new StreetScene(parameters.scene, parameters.seed, ground, std::move(extended)));
+  EgoTrack ego;
+  ego.points = centre;
+  ego.frame_rate_hz = parameters.frame_rate_hz;
+  ego.lateral = ego_u;
+  m.scene.reset(new StreetScene(
+      parameters.scene, parameters.seed, ground, std::move(extended), ego));
   m.caster.reset(new RayCaster(*m.scene, lidar));
 }
 
@@ -126,6 +164,15 @@ const Eigen::Matrix4d&
 LidarSimulator::getSensorPose(std::size_t i) const
 {
   return impl_->sensor_poses.at(i);
+}
+
+Eigen::Matrix4d
+LidarSimulator::getSensorPoseAt(std::size_t i, double tau) const
+{
+  const Eigen::Matrix4d& pose = impl_->sensor_poses.at(i);
+  if (tau == 0.0)
+    return pose;
+  return pose * impl_->sweepOf(i).at(tau);
 }
 
 PoseVector
@@ -183,8 +230,11 @@ LidarSimulator::castRay(const Eigen::Vector3d& origin,
 SimulatedFrame
 LidarSimulator::simulateFrame(std::size_t frame) const
 {
-  return impl_->caster->scan(
-      impl_->sensor_poses.at(frame), getFrameTime(frame), impl_->params.seed, frame);
+  return impl_->caster->scan(impl_->sensor_poses.at(frame),
+                             getFrameTime(frame),
+                             impl_->params.seed,
+                             frame,
+                             impl_->sweepOf(frame));
 }
 
 } // namespace sim

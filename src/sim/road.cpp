@@ -34,6 +34,30 @@ CenterLine::at(double s, Eigen::Vector2d& position, Eigen::Vector2d& tangent) co
   tangent = (points_[k] - points_[k - 1]).normalized();
 }
 
+double
+CenterLine::project(const Eigen::Vector2d& q, double s_min, double s_max) const
+{
+  if (points_.size() < 2)
+    return s_.front();
+  double best = std::numeric_limits<double>::infinity();
+  double best_s = std::min(std::max(s_min, s_.front()), s_.back());
+  // First segment whose end reaches s_min, then on while its start is before s_max.
+  std::size_t k = static_cast<std::size_t>(std::lower_bound(s_.begin(), s_.end(), s_min)
+                                           - s_.begin());
+  for (k = std::max<std::size_t>(k, 1); k < points_.size() && s_[k - 1] <= s_max; ++k) {
+    const Eigen::Vector2d a = points_[k - 1], ab = points_[k] - a;
+    const double len2 = ab.squaredNorm();
+    const double f
+        = len2 > 0.0 ? std::min(1.0, std::max(0.0, (q - a).dot(ab) / len2)) : 0.0;
+    const double d = (a + f * ab - q).squaredNorm();
+    if (d < best) {
+      best = d;
+      best_s = s_[k - 1] + f * (s_[k] - s_[k - 1]);
+    }
+  }
+  return best_s;
+}
+
 RoadClearance::RoadClearance(const CenterLine& line)
 {
   const double step = 1.0;

@@ -14,6 +14,9 @@ namespace
 {
 
 constexpr double kGridCell = 20.0; // metres per cell of the static object grid
+// Half the length of the ego car around the sensor, metres: traffic keeps its gap to
+// it.
+constexpr double kEgoHalfLength = 2.4;
 
 std::int64_t
 gridKey(long x, long y)
@@ -44,11 +47,70 @@ GroundPlane::GroundPlane(double slope,
 StreetScene::StreetScene(const SceneParameters& parameters,
                          std::uint64_t seed,
                          const GroundPlane& ground,
-                         std::vector<Eigen::Vector2d> centre_line)
+                         std::vector<Eigen::Vector2d> centre_line,
+                         const EgoTrack& ego)
     : params_(parameters), ground_(ground)
 {
   line_.build(std::move(centre_line));
+  trackEgo(ego);
   build(seed, RoadClearance(line_));
+  buildTraffic(seed);
+}
+
+void
+StreetScene::trackEgo(const EgoTrack& ego)
+{
+  ego_rate_ = ego.frame_rate_hz;
+  ego_lateral_ = ego.lateral;
+  for (std::size_t i = 0; i < ego.points.size(); ++i) {
+    // Frame 0 anywhere on the line, then each frame just after the previous one, so a
+    // path that comes back to a place stays on its own part of the line.
+    double s;
+    if (i == 0) {
+      s = line_.project(ego.points[0], line_.begin(), line_.end());
+    } else {
+      const double step = (ego.points[i] - ego.points[i - 1]).norm();
+      s = line_.project(
+          ego.points[i], ego_s_.back() - 1.0, ego_s_.back() + 2.0 * step + 1.0);
+      ego_max_speed_
+          = std::max(ego_max_speed_, std::abs(s - ego_s_.back()) * ego_rate_);
+    }
+    ego_s_.push_back(s);
+  }
+}
+
+double
+StreetScene::egoArcLength(double time) const
+{
+  if (ego_s_.empty())
+    return 0.0;
+  if (ego_s_.size() == 1)
+    return ego_s_.front();
+  const double u = time * ego_rate_;
+  const double i
+      = std::min(std::max(std::floor(u), 0.0), static_cast<double>(ego_s_.size() - 2));
+  const std::size_t k = static_cast<std::size_t>(i);
+  return ego_s_[k] + (u - i) * (ego_s_[k + 1] - ego_s_[k]);
+}
+
+double
+StreetScene::moverArcLength(std::size_t k, double time) const
+{
+  const Mover& mover = movers_[k];
+  if (!mover.with_ego)
+    return mover.s0 + mover.speed * time;
+  return egoArcLength(time) + mover.s0
+         + mover.drift_amplitude
+               * std::sin(2.0 * M_PI * time / mover.drift_period + mover.drift_phase);
+}
+
+double
+StreetScene::moverSpeedBound(std::size_t k) const
+{
+  const Mover& mover = movers_[k];
+  if (!mover.with_ego)
+    return std::abs(mover.speed);
+  return ego_max_speed_ + 2.0 * M_PI * mover.drift_amplitude / mover.drift_period;
 }
 
 void
@@ -84,23 +146,28 @@ std::vector<Primitive>
 StreetScene::placeMovers(double time) const
 {
   std::vector<Primitive> out;
-  for (std::size_t k = 0; k < movers_.size(); ++k) {
-    const Mover& mover = movers_[k];
-    const double s = mover.s0 + mover.speed * time;
-    if (s < line_.begin() || s > line_.end())
-      continue;
-    const Eigen::Matrix4d f
-        = roadFrame(s, mover.lateral, mover.speed < 0.0 ? M_PI : 0.0);
-    for (const Primitive& shape : mover.shapes) {
-      Primitive p = shape;
-      p.center = f.topLeftCorner<3, 3>() * shape.center + f.topRightCorner<3, 1>();
-      p.rotation = f.topLeftCorner<3, 3>() * shape.rotation;
-      p.id = static_cast<std::uint32_t>(0x40000000u + 8 * k + out.size() % 8);
-      p.updateRadius();
-      out.push_back(p);
-    }
-  }
+  for (std::size_t k = 0; k < movers_.size(); ++k)
+    placeMover(k, time, out);
   return out;
+}
+
+bool
+StreetScene::placeMover(std::size_t k, double time, std::vector<Primitive>& out) const
+{
+  const Mover& mover = movers_[k];
+  const double s = moverArcLength(k, time);
+  if (s < line_.begin() || s > line_.end())
+    return false;
+  const Eigen::Matrix4d f = roadFrame(s, mover.lateral, mover.speed < 0.0 ? M_PI : 0.0);
+  for (const Primitive& shape : mover.shapes) {
+    Primitive p = shape;
+    p.center = f.topLeftCorner<3, 3>() * shape.center + f.topRightCorner<3, 1>();
+    p.rotation = f.topLeftCorner<3, 3>() * shape.rotation;
+    p.id = static_cast<std::uint32_t>(0x40000000u + 8 * k + out.size() % 8);
+    p.updateRadius();
+    out.push_back(p);
+  }
+  return true;
 }
 
 void
@@ -275,8 +342,10 @@ StreetScene::build(std::uint64_t seed, const RoadClearance& clearance)
       = static_cast<int>(std::lround(sc.moving_cars_per_100m * span / 100.0));
   for (int k = 0; k < cars; ++k) {
     Mover m;
-    const int lane = static_cast<int>(rnd.uniform(
+    int lane = static_cast<int>(rnd.uniform(
         0.0, 2.99)); // 0: oncoming inner, 1: oncoming outer, 2: same way outer
+    if (sc.traffic_vehicles > 0 && !ego_s_.empty())
+      lane = 1; // the traffic takes the other lanes
     m.lateral = lane == 0   ? 0.5 * sc.lane_width
                 : lane == 1 ? 1.5 * sc.lane_width
                             : -1.5 * sc.lane_width;
@@ -302,6 +371,75 @@ StreetScene::build(std::uint64_t seed, const RoadClearance& clearance)
     body.dynamic = true;
     m.shapes.push_back(body);
     movers_.push_back(m);
+  }
+}
+
+void
+StreetScene::buildTraffic(std::uint64_t seed)
+{
+  const SceneParameters& sc = params_;
+  if (sc.traffic_vehicles <= 0 || ego_s_.empty())
+    return;
+  // Its own random stream: the rest of the street is the same with or without traffic.
+  LayoutRandom rnd(seed ^ 0x7AFF1C0ull);
+  // A queue of cars in one lane, bumper to bumper: where its front and back end (arc
+  // length offsets from the ego).
+  struct Queue {
+    double lateral, ahead, behind;
+    bool started;
+  };
+  std::vector<Queue> queues{ { ego_lateral_, kEgoHalfLength, -kEgoHalfLength, true } };
+  // The neighbouring lanes, left and right, where the road has them.
+  for (const double side : { 1.0, -1.0 }) {
+    const double u = ego_lateral_ + side * sc.lane_width;
+    if (std::abs(u) < 2.0 * sc.lane_width)
+      queues.push_back({ u, 0.0, 0.0, false });
+  }
+  int placed = 0;
+  const Eigen::Matrix4d identity = Eigen::Matrix4d::Identity();
+  auto add = [&](Queue& queue, bool ahead) {
+    if (placed >= sc.traffic_vehicles)
+      return;
+    const double length = rnd.uniform(3.9, 4.8);
+    double centre;
+    if (!queue.started) { // the first car of a side lane: beside the ego
+      centre = rnd.uniform(-1.0, 1.0);
+      queue.ahead = centre + 0.5 * length;
+      queue.behind = centre - 0.5 * length;
+      queue.started = true;
+    } else if (ahead) {
+      centre = queue.ahead + rnd.uniform(sc.traffic_gap_min, sc.traffic_gap_max)
+               + 0.5 * length;
+      queue.ahead = centre + 0.5 * length;
+    } else {
+      centre = queue.behind - rnd.uniform(sc.traffic_gap_min, sc.traffic_gap_max)
+               - 0.5 * length;
+      queue.behind = centre - 0.5 * length;
+    }
+    // Each car drifts by at most traffic_drift < gap / 2, so no gap closes.
+    Mover m;
+    m.with_ego = true;
+    m.s0 = centre;
+    m.lateral = queue.lateral;
+    m.drift_amplitude = sc.traffic_drift * rnd.uniform(0.5, 1.0);
+    m.drift_period = sc.traffic_drift_period * rnd.uniform(0.7, 1.3);
+    m.drift_phase = rnd.uniform(0.0, 2.0 * M_PI);
+    addCar(m.shapes, identity, length, rnd, true);
+    movers_.push_back(m);
+    ++placed;
+  };
+  // Nearest first: ahead of and behind the ego in its lane, beside it, then ahead of
+  // and behind those in the side lanes, and so on outwards.
+  while (placed < sc.traffic_vehicles) {
+    add(queues[0], true);
+    add(queues[0], false);
+    for (std::size_t q = 1; q < queues.size(); ++q)
+      if (!queues[q].started)
+        add(queues[q], true);
+    for (std::size_t q = 1; q < queues.size(); ++q)
+      add(queues[q], true);
+    for (std::size_t q = 1; q < queues.size(); ++q)
+      add(queues[q], false);
   }
 }
 

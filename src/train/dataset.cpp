@@ -2,7 +2,9 @@
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/train/dataset.h>
 
+#include <pcl_wgicp/core/deskew.h>
 #include <pcl_wgicp/core/point_features.h>
+#include <pcl_wgicp/odometry/odometry.h>
 
 #include <pcl/filters/voxel_grid.h>
 
@@ -71,6 +73,46 @@ loadRealSequence(const std::string& folder,
   for (std::size_t i = first; i < last; ++i) {
     out.clouds.push_back(downsample(*sequence.load(i), voxel));
     out.poses.push_back(origin_inverse * poses[i]);
+  }
+  return out;
+}
+
+Sequence
+loadRealSequenceDeskewed(const std::string& folder,
+                         const std::string& poses_path,
+                         std::size_t first,
+                         std::size_t last,
+                         double voxel,
+                         double frame_period,
+                         int threads)
+{
+  if (!(frame_period > 0.0))
+    throw SequenceError("loadRealSequenceDeskewed: the frame period must be > 0");
+  const LidarSequence sequence(folder);
+  Sequence out = loadRealSequence(folder, poses_path, first, last, voxel);
+  out.name += " deskewed";
+  last = first + out.clouds.size();
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> raw;
+  odometry::OdometryOptions options;
+  options.voxel_size = voxel;
+  options.deskew = true;
+  options.frame_period = frame_period;
+  options.threads = threads;
+  odometry::Odometry<pcl::PointXYZI> plain(options);
+  for (std::size_t i = first; i < last; ++i) {
+    raw.push_back(sequence.load(i));
+    plain.addFrame(raw.back());
+  }
+  const std::vector<odometry::FrameRecord>& records = plain.getRecords();
+  for (std::size_t k = 0; k < raw.size(); ++k) {
+    const Eigen::Matrix4d motion = raw.size() < 2 ? Eigen::Matrix4d::Identity()
+                                   : k < 2        ? records[1].relative
+                                                  : records[k - 1].relative;
+    const core::SweepMotion sweep(motion, frame_period);
+    pcl::PointCloud<pcl::PointXYZI> deskewed = *raw[k];
+    for (pcl::PointXYZI& p : deskewed)
+      sweep.apply(p.x, p.y, p.z);
+    out.clouds[k] = downsample(deskewed, voxel);
   }
   return out;
 }

@@ -88,11 +88,15 @@ struct CloudState {
   const KdTree& searchTree() const;
 };
 
-/** \brief Drop floor(ratio * n) lowest-weighted candidates (ties: lower index
- * first); the kept indices stay in their original order. */
+/** \brief Drop the lowest-weighted candidates (ties: lower index first): floor(ratio
+ * * n) of them, or the candidates weighted below threshold when there are more of
+ * those (at most floor(max_fraction * n)); the kept indices stay in their original
+ * order. */
 std::vector<int> rejectLowest(const std::vector<int>& candidates,
                               const std::vector<double>& weights,
-                              double ratio);
+                              double ratio,
+                              double threshold = 0.0,
+                              double max_fraction = 1.0);
 
 } // namespace core
 } // namespace pcl_wgicp

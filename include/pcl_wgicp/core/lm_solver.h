@@ -38,6 +38,15 @@ struct LmSettings {
   double initial_lambda = 1e-6;      ///< initial damping
   int min_pairs = 4;                 ///< fewer correspondences than this is a failure
   bool freeze_on_cycle = true;       ///< freeze the neighbour sets when they cycle
+  /** \brief Motion prior weight alpha >= 0 (0 = off): adds r^T W r to the cost,
+   * r = (log(R R_mean^T), t - t_mean), with W = alpha times the data's mean
+   * information per direction at the first linearisation (rotation and
+   * translation blocks separately: W_rr = alpha tr(H_rr)/3 I, W_tt = alpha
+   * tr(H_tt)/3 I). Directions the data constrain much more strongly than the
+   * mean times alpha barely feel it; weakly constrained ones stay near the mean. */
+  double prior_weight = 0.0;
+  /** \brief The prior's mean pose (the caller's guess). */
+  Eigen::Matrix4d prior_mean = Eigen::Matrix4d::Identity();
 };
 
 enum class LmStatus {
@@ -61,6 +70,8 @@ struct LmResult {
    * a frozen set (from iteration frozen_at on, 1-based). */
   bool neighbours_frozen = false;
   int frozen_at = 0;
+  /** \brief The motion prior's information W (zero when the prior is off). */
+  Matrix6d prior_information = Matrix6d::Zero();
 };
 
 /** \brief True when T_new - T_old is within the PCL-style epsilons. */
@@ -69,7 +80,11 @@ bool stepWithinEpsilon(const Eigen::Matrix4d& T_old,
                        double rotation_epsilon,
                        double translation_epsilon);
 
-/** \brief Minimise a factor's cost from an initial pose.
+/** \brief The motion prior's residual r(T) = (log(R R_mean^T), t - t_mean). */
+Vector6d priorResidual(const Eigen::Matrix4d& T, const Eigen::Matrix4d& mean);
+
+/** \brief Minimise a factor's cost (plus the motion prior, when on) from an
+ * initial pose. LmResult::last_system is the data's system alone.
  * \param[in,out] factor the objective; its neighbour sets are frozen if they cycle
  * \param[in] guess initial pose (target <- source)
  * \param[in] settings iteration limits and tolerances

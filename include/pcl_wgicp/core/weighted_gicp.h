@@ -31,6 +31,10 @@ namespace core
 
 class ImplicitPoseGradient;
 
+/** \brief The most a weight threshold drops of a cloud (the fraction kept is at least
+ * 1 - this), so that a frame the weights condemn still registers. */
+constexpr double kMaxAdaptiveRejection = 0.9;
+
 /** \brief Parameters of the registration, with pcl::GeneralizedIterativeClosestPoint's
  * defaults. */
 struct WeightedGicpSettings {
@@ -42,8 +46,15 @@ struct WeightedGicpSettings {
   int max_inner_iterations = 20;     ///< damped trial steps per linearisation
   int min_correspondences = 4;       ///< fewer pairs (or active sources) fail
   double rejection_ratio = 0.0;      ///< fraction of lowest-weighted points dropped
-  int soft_correspondences = 1;      ///< k_d
-  double tau = 1.0;                  ///< softmax temperature, m
+  /** \brief Adaptive rejection: also drop the points weighted below this, so each
+   * cloud drops max(rejection_ratio, its fraction below the threshold), at most
+   * kMaxAdaptiveRejection of its points. In [0, 1); 0 = off. */
+  double rejection_threshold = 0.0;
+  /** \brief Motion prior weight alpha (core/lm_solver.h, LmSettings::prior_weight)
+   * around the guess; 0 = off. */
+  double motion_prior = 0.0;
+  int soft_correspondences = 1;             ///< k_d
+  double tau = 1.0;                         ///< softmax temperature, m
   double max_correspondence_distance = 5.0; ///< m
   unsigned int threads = 0;                 ///< threads, 0 = all cores
 };
@@ -179,6 +190,7 @@ private:
   CloudState source_;
   CloudState target_;
   LmStatus last_status_ = LmStatus::numerical_failure;
+  bool prior_on_ = false;              ///< the last align() used a motion prior
   std::vector<int> frozen_neighbours_; ///< of the last align(); empty: not frozen
   double gradient_step_norm_ = std::numeric_limits<double>::infinity();
   double gradient_reciprocal_condition_ = 0.0;

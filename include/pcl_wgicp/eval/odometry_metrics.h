@@ -140,4 +140,26 @@ double computeAbsoluteTrajectoryError(const PoseVector& reference,
 /** \brief Mean, median, RMSE and maximum of a list of errors. */
 ErrorSummary summarizeErrors(const std::vector<double>& errors);
 
+/** \brief A paired difference a_i - b_i over matched items (e.g. the RPE of two
+ * methods on the same frame pairs): mean, median and the 95 % percentile bootstrap
+ * interval of the mean (resampling the pairs). NaN fields when no pair is finite. */
+struct PairedDifference {
+  double mean = 0.0, median = 0.0;
+  double low = 0.0, high = 0.0; ///< 2.5 % and 97.5 % bootstrap percentiles of the mean
+  std::size_t count = 0;        ///< pairs with both values finite
+  /** \brief The interval excludes zero: a measured difference. */
+  bool excludesZero() const
+  {
+    return low > 0.0 || high < 0.0;
+  }
+};
+
+/** \brief The paired difference of a and b (pairs where either is non-finite are
+ * left out), with `resamples` bootstrap resamples from a fixed seed (deterministic).
+ * \throws std::invalid_argument when a and b differ in length or resamples < 1 */
+PairedDifference pairedDifference(const std::vector<double>& a,
+                                  const std::vector<double>& b,
+                                  int resamples = 10000,
+                                  unsigned seed = 1);
+
 } // namespace pcl_wgicp

@@ -6,7 +6,8 @@
  *   ms_preprocessing,ms_inference,ms_alignment
  * (positions in metres in frame 0's coordinates; the relative pose error of frame i
  * against i - 1 in metres and degrees, nan for frame 0 or without reference; times in
- * milliseconds: loading, downsampling, neighbourhoods + network, registration).
+ * milliseconds: loading, deskewing + downsampling, neighbourhoods + network,
+ * registration).
  */
 #pragma once
 

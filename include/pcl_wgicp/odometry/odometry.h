@@ -78,6 +78,12 @@ struct OdometryOptions {
   double max_correspondence_distance = 1.5;
   /** \brief Fraction of the lowest-weighted points dropped per cloud. Default 0. */
   double rejection_ratio = 0.0;
+  /** \brief Adaptive rejection: also drop the points weighted below this
+   * (setRejectionThreshold), in [0, 1); 0 = off. Default 0. */
+  double rejection_threshold = 0.0;
+  /** \brief Motion prior weight alpha around the constant-velocity guess
+   * (setMotionPrior); 0 = off. WGICP only. Default 0. */
+  double motion_prior = 0.0;
   /** \brief Threads of the registration and the estimator; 0 = all cores. */
   int threads = 0;
   /** \brief Weight-network model (file or name) for PointWeightEstimation in addFrame;
@@ -226,6 +232,15 @@ private:
   OdometryOptions options_;
   std::vector<FrameRecord> records_;
 };
+
+/** \brief Whether a cloud looks like one raw revolution of a spinning lidar in its own
+ * sensor frame (what deskewing is for): at least 10 000 finite points, and the azimuths
+ * of those farther than 1 m from the sensor fill at least 350 of the 360 one-degree
+ * sectors around it. A cut-out, a scan in another frame or a sparse cloud is not one.
+ * The programs' `-deskew auto` deskews a sequence when its first frame is one.
+ * Instantiated for pcl::PointXYZ and pcl::PointXYZI. */
+template <typename PointT>
+bool looksLikeSpinningSweep(const pcl::PointCloud<PointT>& cloud);
 
 } // namespace odometry
 } // namespace pcl_wgicp

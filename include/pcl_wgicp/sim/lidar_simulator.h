@@ -12,7 +12,14 @@
  * The ego path is given as poses (for instance KITTI lidar poses): only x, y and
  * heading are used. The sensor rides on the ground plane at sensor_height with a small
  * deterministic body roll and pitch, so the simulated poses are exact by construction.
- * Scans are instantaneous (no motion distortion) at frame_rate_hz.
+ * Frames come at frame_rate_hz. By default a scan is instantaneous; with sweep_period
+ * > 0 it is taken over one revolution while the car moves (KITTI's raw scans:
+ * sweep_period = 0.1), each column at core::sweepTime of its azimuth from the sensor
+ * pose of that time (the continuous ego motion: constant velocity on SE(3) between
+ * frames), with each point in the sensor frame of its own time. The frame's pose is the
+ * pose at the reference time (mid-sweep, the lidar facing forward), so
+ * core::SweepMotion with the exact relative pose deskews a scan exactly.
+ * SceneParameters::traffic_vehicles adds dense traffic that moves with the ego car.
  *
  * Everything random comes from counter-based hashes of (seed, frame, beam, column): the
  * same seed gives bit-identical clouds whatever the number of threads.
@@ -44,6 +51,9 @@ struct LidarSimulatorParameters {
   double frame_rate_hz = 10.0; ///< frame i is taken at time i / frame_rate_hz
   double body_motion_deg
       = 0.3; ///< amplitude of the car body's roll and pitch oscillation
+  /** \brief Seconds per lidar revolution (default 0: instantaneous scans; KITTI's raw
+   * scans: 0.1). At most 1 / frame_rate_hz. */
+  double sweep_period = 0.0;
 };
 
 /** \brief Procedural street scene and lidar ray caster. */
@@ -68,8 +78,15 @@ public:
   /** \brief Number of frames. */
   std::size_t size() const;
 
-  /** \brief Pose of frame i's sensor in world coordinates. */
+  /** \brief Pose of frame i's sensor in world coordinates (at its reference time). */
   const Eigen::Matrix4d& getSensorPose(std::size_t i) const;
+
+  /** \brief Pose of the sensor in world coordinates at time getFrameTime(i) + tau: the
+   * continuous ego motion, pose_i · Exp(tau · frame_rate_hz · Log(pose_i⁻¹ pose_i+1))
+   * for tau >= 0 and with the interval (i - 1, i) for tau < 0 (the first and last frame
+   * extrapolate with their one interval; a single frame does not move). A sweep takes
+   * the point at time tau from here. */
+  Eigen::Matrix4d getSensorPoseAt(std::size_t i, double tau) const;
 
   /** \brief Exact KITTI-convention poses: pose of frame i in frame 0's lidar
    * coordinates, p_0 = T_i · p_i. */
@@ -86,8 +103,9 @@ public:
   double groundHeight(double x, double y) const;
 
   /** \brief Ray-cast frame i with noise and dropout. Points are ordered by beam (top
-   * first), then by azimuth. Runs the beams in parallel (common::parallelFor); the
-   * result does not depend on the thread count. */
+   * first), then by azimuth; with sweep_period > 0 each is in the sensor frame of its
+   * own time (SimulatedFrame::times). Runs the beams in parallel (common::parallelFor);
+   * the result does not depend on the thread count. */
   SimulatedFrame simulateFrame(std::size_t i) const;
 
   /** \brief Noise-free reference query: the range along a world ray at a time, testing

@@ -45,6 +45,11 @@ public:
   /** \brief Position and unit tangent at arc length s (clamped to the line). */
   void at(double s, Eigen::Vector2d& position, Eigen::Vector2d& tangent) const;
 
+  /** \brief Arc length of the point of the line nearest to q, looking only at the
+   * segments that overlap the arc lengths [s_min, s_max] (a window keeps a path that
+   * comes back to a place on its own part of the line). */
+  double project(const Eigen::Vector2d& q, double s_min, double s_max) const;
+
 private:
   std::vector<Eigen::Vector2d> points_;
   std::vector<double> s_;

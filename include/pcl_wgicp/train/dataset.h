@@ -73,6 +73,21 @@ Sequence loadRealSequence(const std::string& folder,
                           std::size_t last,
                           double voxel);
 
+/** \brief As loadRealSequence, with every raw scan deskewed (core/deskew.h, KITTI's
+ * HDL-64E timing) before the downsampling, by the motion that plain deskewing
+ * odometry (odometry::Odometry, our registration, no weights) estimates causally, as
+ * the pipeline deskews: frame i >= 2 with the relative pose registered for frame
+ * i - 1, frames 0 and 1 with frame 1's. The reference poses are not used for it.
+ * \param[in] frame_period seconds between consecutive frames of the folder, > 0
+ * \param[in] threads threads of that odometry (0 = all) */
+Sequence loadRealSequenceDeskewed(const std::string& folder,
+                                  const std::string& poses_path,
+                                  std::size_t first,
+                                  std::size_t last,
+                                  double voxel,
+                                  double frame_period,
+                                  int threads = 0);
+
 /** \brief An ego path for the simulator: frames [start, start + frames) of a KITTI
  * camera-frame trajectory converted to lidar poses with KITTI 00's calibration, or,
  * when trajectory_path is empty, the simulator's built-in drive.
@@ -135,6 +150,9 @@ struct DataSplits {
   std::size_t real_train_first = 0, real_train_last = 44;
   std::size_t real_validation_first = 44, real_validation_last = 55;
   std::size_t real_test_first = 55, real_test_last = 77;
+  /** \brief Seconds between consecutive real frames: kitti_raw_0005_even holds every
+   * second frame of a 10 Hz drive. */
+  double real_frame_period = 0.2;
   std::vector<SimulatedDrive> sim_train{ { 101, "00.txt", 0, 40 },
                                          { 102, "00.txt", 1000, 40 },
                                          { 103, "00.txt", 2000, 40 },
