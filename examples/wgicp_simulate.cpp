@@ -8,13 +8,15 @@
  * sim00/poses.txt (pose of frame i in frame 0's lidar coordinates, exact),
  * sim00/times.txt.
  *
- * Scans are instantaneous by default. KITTI's raw scans are taken over one 0.1 s
- * revolution while the car moves: -sweep 0.1 simulates that distortion (each point in
- * the sensor frame of its own time; poses.txt stays the pose at mid-sweep, when the
- * lidar faces forward, which core::SweepMotion deskews to). -traffic n adds n cars that
- * drive with the ego car, ahead, behind and beside it, 2-3 m apart.
+ * Like KITTI's raw scans, every scan is taken over one 0.1 s revolution while the car
+ * moves (-sweep 0.1, the default): each point is in the sensor frame of its own time;
+ * poses.txt holds the pose at mid-sweep, when the lidar faces forward, which
+ * core::SweepMotion deskews to (wgicp_odometry deskews such scans by default).
+ * -sweep 0 writes instantaneous scans (then run wgicp_odometry with -deskew off).
+ * -traffic n adds n cars that drive with the ego car, ahead, behind and beside it,
+ * 2-3 m apart.
  *
- *   wgicp_simulate -out raw00 -frames 100 -sweep 0.1 -traffic 8
+ *   wgicp_simulate -out raw00 -frames 100 -traffic 8
  */
 #include "cli_args.h"
 
@@ -61,9 +63,9 @@ printHelp(const char* program)
               "  -static                no moving cars or pedestrians\n"
               "  -no_trees              no vegetation\n"
               "  -sweep <period s>      seconds per lidar revolution, motion-distorted "
-              "scans (default 0:\n"
-              "                         instantaneous; KITTI raw scans correspond to "
-              "-sweep 0.1); at most 0.1\n"
+              "scans as KITTI's raw\n"
+              "                         ones (default 0.1); 0 = instantaneous scans; at "
+              "most 0.1\n"
               "  -traffic <n>           n cars (0-100) moving with the ego car, ahead, "
               "behind and beside it\n"
               "                         at 2-3 m gaps, also with -static (default 0)\n"
@@ -125,6 +127,7 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-noise", params.lidar.range_noise_stddev);
     cli::parseArgument(argc, argv, "-dropout", params.lidar.dropout_probability);
     cli::parseArgument(argc, argv, "-slope", params.scene.ground_slope);
+    params.sweep_period = 0.1; // raw spinning-lidar scans, as KITTI's
     cli::parseArgument(argc, argv, "-sweep", params.sweep_period);
     cli::parseArgument(argc, argv, "-traffic", params.scene.traffic_vehicles);
     params.scene.dynamic_objects = !pcl::console::find_switch(argc, argv, "-static");

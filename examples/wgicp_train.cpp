@@ -51,6 +51,13 @@ printHelp(const char* program)
       "                        built-in path only; a given folder must exist\n"
       "  -no_real              do not use the real scans\n"
       "  -sim_train <n>        simulated training drives, at most 4 (default 4)\n"
+      "  -sim_traffic <n>      more simulated training drives in dense traffic (8 "
+      "vehicles moving\n"
+      "                        alongside), at most 4 (default 2); with n > 0 a "
+      "traffic drive joins\n"
+      "                        the validation\n"
+      "  -deskew <on|off>      deskew the real scans (default on; simulated scans "
+      "are instantaneous)\n"
       "  -sim_frames <n>       frames per simulated drive (default: the splits', 40 "
       "and 30)\n"
       "  -azimuth_step <deg>   simulated lidar resolution (default 0.17)\n"
@@ -118,6 +125,10 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-log", log);
     const bool data_given = cli::parseArgument(argc, argv, "-data", data) >= 0;
     cli::parseArgument(argc, argv, "-sim_train", sim_train);
+    int sim_traffic = 2;
+    cli::parseArgument(argc, argv, "-sim_traffic", sim_traffic);
+    std::string deskew = "on";
+    cli::parseArgument(argc, argv, "-deskew", deskew);
     cli::parseArgument(argc, argv, "-real_repeat", real_repeat);
     cli::parseArgument(argc, argv, "-sim_frames", sim_frames);
     cli::parseArgument(argc, argv, "-azimuth_step", sim.lidar.azimuth_step_deg);
@@ -149,6 +160,10 @@ main(int argc, char** argv)
       failWith("-real_repeat must be between 1 and 10");
     if (sim_train < 0 || sim_train > 4)
       failWith("-sim_train must be between 0 and 4");
+    if (sim_traffic < 0 || sim_traffic > 4)
+      failWith("-sim_traffic must be between 0 and 4");
+    if (deskew != "on" && deskew != "off")
+      failWith("-deskew must be on or off");
     if (sim_frames < 0 || sim_frames == 1)
       failWith("-sim_frames must be at least 2");
     if (!(voxel >= 0.05 && voxel <= 5.0))
@@ -204,20 +219,21 @@ main(int argc, char** argv)
     std::ostringstream provenance;
     std::vector<std::string> validation_names;
     const std::string real = data + "/kitti_raw_0005_even";
+    auto loadReal = [&](std::size_t first, std::size_t last) {
+      const std::string poses = real + "/poses_reference.txt";
+      return deskew == "on"
+                 ? pcl_wgicp::train::loadRealSequenceDeskewed(
+                     real, poses, first, last, voxel, splits.real_frame_period, threads)
+                 : pcl_wgicp::train::loadRealSequence(real, poses, first, last, voxel);
+    };
     if (have_data && use_real) {
-      std::printf("loading real scans %s ...\n", real.c_str());
+      std::printf("loading real scans %s%s ...\n",
+                  real.c_str(),
+                  deskew == "on" ? " (deskewed)" : "");
       auto train_seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::loadRealSequence(real,
-                                             real + "/poses_reference.txt",
-                                             splits.real_train_first,
-                                             splits.real_train_last,
-                                             voxel));
+          loadReal(splits.real_train_first, splits.real_train_last));
       auto val_seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::loadRealSequence(real,
-                                             real + "/poses_reference.txt",
-                                             splits.real_validation_first,
-                                             splits.real_validation_last,
-                                             voxel));
+          loadReal(splits.real_validation_first, splits.real_validation_last));
       std::printf("  train %s (%zu frames, %zu points in the first), validation %s\n",
                   train_seq->name.c_str(),
                   train_seq->clouds.size(),
@@ -245,6 +261,36 @@ main(int argc, char** argv)
                   seconds());
       provenance << "train " << seq->name << "; ";
       trainer.addTrainingSequence(seq);
+    }
+    pcl_wgicp::LidarSimulatorParameters traffic = sim;
+    traffic.scene.traffic_vehicles = pcl_wgicp::train::DataSplits::kTrafficVehicles;
+    for (int i = 0; i < sim_traffic; ++i) {
+      pcl_wgicp::train::SimulatedDrive drive
+          = splits.sim_train_traffic[static_cast<std::size_t>(i)];
+      if (sim_frames > 0)
+        drive.frames = static_cast<std::size_t>(sim_frames);
+      auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
+          pcl_wgicp::train::simulateDrive(drive, data_for_sim, traffic, voxel));
+      seq->name += " traffic";
+      std::printf("  simulated train %s (%zu points in the first frame), %.0f s\n",
+                  seq->name.c_str(),
+                  seq->clouds[0]->size(),
+                  seconds());
+      provenance << "train " << seq->name << "; ";
+      trainer.addTrainingSequence(seq);
+    }
+    for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_validation_traffic) {
+      if (sim_traffic == 0)
+        break;
+      if (sim_frames > 0)
+        drive.frames = static_cast<std::size_t>(sim_frames);
+      auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
+          pcl_wgicp::train::simulateDrive(drive, data_for_sim, traffic, voxel));
+      seq->name += " traffic";
+      std::printf("  simulated validation %s\n", seq->name.c_str());
+      provenance << "val " << seq->name << "; ";
+      trainer.addValidationSequence(seq);
+      validation_names.push_back(seq->name);
     }
     for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_validation) {
       if (sim_frames > 0)

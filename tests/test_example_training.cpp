@@ -35,6 +35,8 @@ TEST(ExampleTraining, TrainHelpAndBadInput)
                                                                 { "-ratios", "0,1.5" },
                                                                 { "-voxel", "0" },
                                                                 { "-sim_train", "9" },
+                                                                { "-sim_traffic", "5" },
+                                                                { "-deskew", "maybe" },
                                                                 { "-batch", "0" } }) {
     std::vector<std::string> args = { "-out", dir / "m.wgnn" };
     args.insert(args.end(), bad.begin(), bad.end());
@@ -64,6 +66,8 @@ TEST(ExampleTraining, TinyTrainThenEvaluate)
                                         "none",
                                         "-sim_train",
                                         "1",
+                                        "-sim_traffic",
+                                        "1",
                                         "-sim_frames",
                                         "4",
                                         "-azimuth_step",
@@ -76,6 +80,8 @@ TEST(ExampleTraining, TinyTrainThenEvaluate)
                                         "2" });
   ASSERT_EQ(train.status, 0) << train.output;
   EXPECT_NE(train.output.find("no data folder"), std::string::npos);
+  EXPECT_NE(train.output.find("simulated validation"), std::string::npos);
+  EXPECT_NE(train.output.find(" traffic"), std::string::npos) << train.output;
   EXPECT_NE(train.output.find("plain GICP (all weights 1) on validation"),
             std::string::npos);
   pcl_wgicp::core::Model m;

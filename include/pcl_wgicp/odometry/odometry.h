@@ -102,8 +102,9 @@ struct OdometryOptions {
   /** \brief Deskew raw spinning-lidar scans (stage 1) with the previous frame's motion
    * (the constant-velocity guess). Frames 0 and 1 are registered raw to learn the first
    * motion, then once more deskewed with it (addFrame only; prepared frames are not
-   * deskewed). Only for scans that are distorted: simulated scans are instantaneous.
-   * Default false. */
+   * deskewed). Only for scans that are distorted (raw KITTI scans, the simulator's
+   * with sweep_period > 0; looksLikeSpinningSweep tells a raw revolution). Default
+   * false. */
   bool deskew = false;
   /** \brief The lidar's timing for deskewing (default: KITTI's HDL-64E, 0.1 s,
    * clockwise from the back, reference when facing forward). */

@@ -158,6 +158,14 @@ struct DataSplits {
                                          { 103, "00.txt", 2000, 40 },
                                          { 104, "00.txt", 3000, 40 } };
   std::vector<SimulatedDrive> sim_validation{ { 201, "02.txt", 0, 30 } };
+  /** \brief Simulated drives in dense traffic (SceneParameters::traffic_vehicles =
+   * kTrafficVehicles): training and validation, other seeds and frames than above. */
+  std::vector<SimulatedDrive> sim_train_traffic{ { 111, "00.txt", 500, 40 },
+                                                 { 112, "00.txt", 1500, 40 },
+                                                 { 113, "00.txt", 2500, 40 },
+                                                 { 114, "00.txt", 3500, 40 } };
+  std::vector<SimulatedDrive> sim_validation_traffic{ { 211, "02.txt", 500, 30 } };
+  static constexpr int kTrafficVehicles = 8;
   std::vector<SimulatedDrive> sim_test{ { 301, "05.txt", 0, 40 },
                                         { 302, "07.txt", 0, 40 },
                                         { 303, "08.txt", 0, 40 } };
