@@ -1,18 +1,25 @@
 // The programs' deskewing flag (wgicp_odometry, wgicp_mapping):
-//   -deskew auto   (default) deskew when the sequence's first frame is a raw revolution
-//                  of a spinning lidar (odometry::looksLikeSpinningSweep)
+//   -deskew auto   (default) deskew when the sequence's first frame has a per-point
+//   time
+//                  field (t, time, timestamp) or is a raw revolution of a spinning
+//                  lidar (odometry::looksLikeSpinningSweep); with a time field the
+//                  points' times come from it, else from their azimuths
 //   -deskew on     always; `-deskew` alone means on
 //   -deskew off    never; so does -no_deskew
 #pragma once
 
 #include "cli_args.h"
 
+#include <pcl_wgicp/core/deskew.h>
 #include <pcl_wgicp/io/pose_formats.h>
+#include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -47,13 +54,42 @@ parseDeskew(int argc, char** argv)
   return mode;
 }
 
+/** \brief A frame and its per-point times (seconds around the sweep's middle; null when
+ * the file has no time field, or its times are all equal). */
+struct TimedFrame {
+  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud;
+  std::shared_ptr<const std::vector<float>> times;
+  std::string time_field; ///< the field's name, empty without one
+};
+
+/** \brief Frame i of a sequence with its time field.
+ * \throws std::runtime_error (one line) for times that do not span one sweep */
+inline TimedFrame
+loadTimedFrame(const pcl_wgicp::LidarSequence& sequence, std::size_t i)
+{
+  pcl_wgicp::io::PointTimes stamps;
+  TimedFrame frame;
+  frame.cloud = sequence.load(i, &stamps);
+  frame.time_field = stamps.field;
+  if (stamps.field.empty())
+    return frame;
+  try {
+    std::vector<float> tau = pcl_wgicp::core::sweepTimesFromStamps(stamps.values);
+    if (!tau.empty())
+      frame.times = std::make_shared<const std::vector<float>>(std::move(tau));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(sequence.getFramePaths()[i] + ": field '" + stamps.field
+                             + "': " + e.what());
+  }
+  return frame;
+}
+
 /** \brief Whether to deskew a sequence whose first frame is `first`. */
-template <typename PointT>
-bool
-resolveDeskew(DeskewMode mode, const pcl::PointCloud<PointT>& first)
+inline bool
+resolveDeskew(DeskewMode mode, const TimedFrame& first)
 {
   if (mode == DeskewMode::automatic)
-    return pcl_wgicp::odometry::looksLikeSpinningSweep(first);
+    return first.times || pcl_wgicp::odometry::looksLikeSpinningSweep(*first.cloud);
   return mode == DeskewMode::on;
 }
 
@@ -77,14 +113,20 @@ resolveFramePeriod(double given, const std::string& folder, std::size_t frames)
 
 /** \brief How the report names the choice. */
 inline std::string
-describeDeskew(DeskewMode mode, bool deskew)
+describeDeskew(DeskewMode mode, bool deskew, const TimedFrame& first)
 {
-  const std::string what = deskew ? "deskewed" : "not deskewed";
+  std::string what = deskew ? "deskewed" : "not deskewed";
+  if (deskew)
+    what += first.times ? " by the per-point time field '" + first.time_field + "'"
+                        : " by azimuth, KITTI HDL-64E timing";
   if (mode != DeskewMode::automatic)
     return what;
+  if (!deskew)
+    return what + " (auto: not raw spinning-lidar sweeps)";
   return what
-         + (deskew ? " (auto: raw spinning-lidar sweeps; -deskew off to turn it off)"
-                   : " (auto: not raw spinning-lidar sweeps)");
+         + (first.times
+                ? " (auto: -deskew off to turn it off)"
+                : " (auto: raw spinning-lidar sweeps; -deskew off to turn it off)");
 }
 
 } // namespace cli

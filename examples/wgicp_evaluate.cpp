@@ -80,7 +80,10 @@ printHelp(const char* program)
       "method)\n"
       "  -split <test|validation>  real frames: the held-out test split [55, 77) "
       "(default) or the\n"
-      "                        validation split [44, 55) to select settings on\n"
+      "                        validation split [44, 55) to select settings on (the "
+      "simulated drives\n"
+      "                        are then the trainer's validation drives, one in "
+      "traffic)\n"
       "  -priors <a,b,..>      motion-prior weights run with plain GICP (default "
       "0.01)\n"
       "  -thresholds <w,..>    adaptive-rejection weight thresholds run with the "
@@ -414,7 +417,7 @@ main(int argc, char** argv)
       std::printf("no data folder at %s: simulated drives on the built-in path only\n",
                   data.c_str());
     }
-    {
+    if (split == "test") {
       std::vector<pcl_wgicp::train::Sequence> sims;
       for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_test) {
         drive.frames = static_cast<std::size_t>(sim_frames);
@@ -425,6 +428,24 @@ main(int argc, char** argv)
                                             voxel));
       }
       datasets.push_back({ "simulated (unseen seeds)", std::move(sims) });
+    } else { // the trainer's simulated validation drives, without and with traffic
+      pcl_wgicp::LidarSimulatorParameters traffic;
+      traffic.scene.traffic_vehicles = pcl_wgicp::train::DataSplits::kTrafficVehicles;
+      for (const bool in_traffic : { false, true }) {
+        std::vector<pcl_wgicp::train::Sequence> sims;
+        for (pcl_wgicp::train::SimulatedDrive drive :
+             in_traffic ? splits.sim_validation_traffic : splits.sim_validation) {
+          drive.frames = std::min(drive.frames, static_cast<std::size_t>(sim_frames));
+          sims.push_back(pcl_wgicp::train::simulateDrive(
+              drive,
+              have_data ? data : std::string(),
+              in_traffic ? traffic : pcl_wgicp::LidarSimulatorParameters(),
+              voxel));
+        }
+        datasets.push_back(
+            { in_traffic ? "simulated validation in traffic" : "simulated validation",
+              std::move(sims) });
+      }
     }
 
     std::vector<Method> methods;

@@ -337,8 +337,8 @@ main(int argc, char** argv)
     if (frame_period < 0.0 || !std::isfinite(frame_period))
       failWith("-frame_period must be > 0");
     o.frame_period = cli::resolveFramePeriod(frame_period, sequence.getFolder(), n);
-    const auto first_cloud = sequence.load(0);
-    o.deskew = cli::resolveDeskew(deskew_mode, *first_cloud);
+    const cli::TimedFrame first_frame = cli::loadTimedFrame(sequence, 0);
+    o.deskew = cli::resolveDeskew(deskew_mode, first_frame);
     poses_path = cli::findReferencePoses(poses_path, folder, sequence.getFolder());
     std::unique_ptr<pcl_wgicp::PoseVector> reference;
     if (!poses_path.empty())
@@ -357,7 +357,7 @@ main(int argc, char** argv)
         "voxel %.2f m, %s, %s, keyframes %d (every %.1f m / %.0f deg), loops "
         "%s, %s\n",
         o.voxel_size,
-        (cli::describeDeskew(deskew_mode, o.deskew)
+        (cli::describeDeskew(deskew_mode, o.deskew, first_frame)
          + (o.deskew ? ", frames " + std::to_string(o.frame_period) + " s apart" : ""))
             .c_str(),
         keyframes > 0 ? "scan-to-map" : "frame-to-frame",
@@ -374,10 +374,11 @@ main(int argc, char** argv)
     const auto start = Clock::now();
     for (std::size_t i = 0; i < n; ++i) {
       const auto t = Clock::now();
-      const auto cloud = i == 0 ? first_cloud : sequence.load(i);
+      const cli::TimedFrame frame
+          = i == 0 ? first_frame : cli::loadTimedFrame(sequence, i);
       ms_load += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
       try {
-        mapper.addFrame(cloud);
+        mapper.addFrame(frame.cloud, frame.times);
       } catch (const pcl_wgicp::odometry::OdometryError& e) {
         failWith(sequence.getFramePaths()[i] + ": " + e.what()
                  + "; use a smaller -voxel");

@@ -2,7 +2,7 @@
  * wgicp_odometry — frame-to-frame lidar odometry over a sequence with the weighted
  * GICP.
  *
- *   wgicp_odometry <sequence folder> [-voxel 0.5] [-model <file>] [-rejection 0.2]
+ *   wgicp_odometry <sequence folder> [-voxel 0.25] [-model <file>] [-rejection 0.2]
  * [-compare] -out run
  *
  * The sequence is a folder of PCD files (sorted by name) or a KITTI velodyne/ folder.
@@ -76,7 +76,10 @@ printHelp(const char* program)
       "pcl_wgicp::WeightedGeneralizedIterativeClosestPoint.\n"
       "  <sequence folder>     PCD files (sorted by name) or a KITTI velodyne/ folder "
       "of .bin scans\n"
-      "  -voxel <m>            voxel size of the downsampling (default 0.5)\n"
+      "  -voxel <m>            voxel size of the downsampling (default 0.25: the knee "
+      "of the error-per-time\n"
+      "                        curve in docs/RESULTS.md; 0.5 is about twice as fast "
+      "and half as accurate)\n"
       "  -model <file|name>    weight the points with this weight-network model\n"
       "  -rejection <r>        drop the fraction r of lowest-weighted points (needs "
       "-model; default 0)\n"
@@ -253,7 +256,7 @@ main(int argc, char** argv)
     const std::string folder = argv[1];
     if (!folder.empty() && folder[0] == '-')
       failWith("the first argument must be the sequence folder (see -h)");
-    double voxel = 0.5, rejection = 0.0, max_corr = 1.5;
+    double voxel = 0.25, rejection = 0.0, max_corr = 1.5;
     int kd = 1, threads = 0, max_frames = 0;
     std::string model, poses_path, out;
     cli::parseArgument(argc, argv, "-voxel", voxel);
@@ -308,8 +311,8 @@ main(int argc, char** argv)
     if (n < 2)
       failWith(sequence.getFolder() + " has fewer than 2 frames to register"
                + (offset > 0 ? " from -first " + std::to_string(offset) : ""));
-    const Cloud::Ptr first_cloud = sequence.load(offset);
-    const bool deskew = cli::resolveDeskew(deskew_mode, *first_cloud);
+    const cli::TimedFrame first_frame = cli::loadTimedFrame(sequence, offset);
+    const bool deskew = cli::resolveDeskew(deskew_mode, first_frame);
     frame_period = cli::resolveFramePeriod(frame_period, sequence.getFolder(), n);
 
     poses_path = cli::findReferencePoses(poses_path, folder, sequence.getFolder());
@@ -366,7 +369,7 @@ main(int argc, char** argv)
         threads);
     std::printf(
         "scans: %s%s%s\n",
-        (cli::describeDeskew(deskew_mode, deskew)
+        (cli::describeDeskew(deskew_mode, deskew, first_frame)
          + (deskew ? ", frames " + formatValue(frame_period, "%.3g") + " s apart" : ""))
             .c_str(),
         motion_prior > 0.0 ? (", motion prior " + std::to_string(motion_prior)).c_str()
@@ -381,13 +384,15 @@ main(int argc, char** argv)
     for (std::size_t i = 0; i < n; ++i) {
       const auto frame_start = Clock::now();
       const auto t = Clock::now();
-      const Cloud::Ptr cloud = i == 0 ? first_cloud : sequence.load(offset + i);
+      const cli::TimedFrame frame
+          = i == 0 ? first_frame : cli::loadTimedFrame(sequence, offset + i);
+      const Cloud::Ptr& cloud = frame.cloud;
       ms_load[i] = msSince(t);
       file_names[i]
           = fs::path(sequence.getFramePaths()[offset + i]).filename().string();
       for (Method& m : methods) {
         try {
-          m.poses.push_back(m.odometry->addFrame(cloud).pose);
+          m.poses.push_back(m.odometry->addFrame(cloud, frame.times).pose);
         } catch (const pcl_wgicp::odometry::OdometryError& e) {
           failWith(sequence.getFramePaths()[offset + i] + ": " + e.what()
                    + "; use a smaller -voxel");

@@ -5,6 +5,7 @@ against pcl::GICP at 0.5 m) and accuracy_time.svg (mean translational RPE agains
 mean frame time, one line per method and deskewing, one dot per voxel size).
 
     python3 scripts/accuracy_time.py <runs folder> <output folder>
+    python3 scripts/accuracy_time.py --redraw <output folder>    (the picture from runs.csv)
 """
 import csv
 import math
@@ -58,7 +59,7 @@ def nice_ticks(lo, hi, n=6, log=False):
 
 
 def svg(runs, path):
-    W, H, L, R, T, B = 860, 560, 80, 230, 50, 60
+    W, H, L, R, T, B = 980, 580, 80, 300, 50, 60
     xs = [r["ms"] for r in runs]
     ys = [r["rpe_mean"] for r in runs]
     x_lo, x_hi = min(xs) / 1.3, max(xs) * 1.3
@@ -83,9 +84,20 @@ def svg(runs, path):
         out.append(f'<text x="{L - 8}" y="{Y(t) + 4:.1f}" text-anchor="end">{t:g}</text>')
     out.append(f'<rect x="{L}" y="{T}" width="{W - L - R}" height="{H - T - B}" fill="none" stroke="black"/>')
     out.append(f'<text x="{(L + W - R) / 2}" y="{H - 18}" text-anchor="middle">'
-               f'mean time per frame (ms, log scale; deskew + downsample + weights + align, 2 threads)</text>')
+               f'median time per frame (ms, log scale; deskew + downsample + weights + align, 2 threads)</text>')
     out.append(f'<text transform="translate(22,{(T + H - B) / 2}) rotate(-90)" text-anchor="middle">'
                f'mean translational RPE (cm)</text>')
+    # The issue's target region: at most 0.3x pcl::GICP's time at 0.5 m (raw scans) and
+    # at most 0.4x its mean error there.
+    base = next(r for r in runs if r["method"] == "pcl::GICP" and r["deskew"] == "off"
+                and r["voxel"] == 0.5)
+    tx, ty = X(0.3 * base["ms"]), Y(0.4 * base["rpe_mean"])
+    out.append(f'<rect x="{L}" y="{ty:.1f}" width="{tx - L:.1f}" height="{H - B - ty:.1f}" '
+               f'fill="#2a9d3a" fill-opacity="0.08" stroke="#2a9d3a" stroke-dasharray="3,3"/>')
+    out.append(f'<text x="{L + 6}" y="{ty - 6:.1f}" font-size="11" fill="#2a7d3a">target: '
+               f'&#8804; 0.3&#215; the time and &#8804; 0.4&#215; the error of pcl::GICP at 0.5 m</text>')
+    out.append(f'<circle cx="{X(base["ms"]):.1f}" cy="{Y(base["rpe_mean"]):.1f}" r="8" fill="none" '
+               f'stroke="#7a1fa0" stroke-width="1"/>')
     legend_y = T + 10
     for label in COLOURS:
         for deskew in ("on", "off"):
@@ -100,7 +112,7 @@ def svg(runs, path):
                 fill = COLOURS[label] if deskew == "on" else "white"
                 out.append(f'<circle cx="{X(r["ms"]):.1f}" cy="{Y(r["rpe_mean"]):.1f}" r="4" '
                            f'fill="{fill}" stroke="{COLOURS[label]}" stroke-width="1.5"/>')
-                if label == "ours, plain" and deskew == "on":
+                if label == "pcl::GICP" and deskew == "off":
                     out.append(f'<text x="{X(r["ms"]) + 6:.1f}" y="{Y(r["rpe_mean"]) - 6:.1f}" '
                                f'font-size="11" fill="#444">{r["voxel"]:g} m</text>')
             lx = W - R + 15
@@ -116,12 +128,26 @@ def svg(runs, path):
         f.write("\n".join(out) + "\n")
 
 
+def redraw(out_dir):
+    """The picture again from runs.csv (no runs needed)."""
+    runs = []
+    with open(os.path.join(out_dir, "runs.csv")) as f:
+        for row in csv.DictReader(f):
+            runs.append({"method": row["method"], "deskew": row["deskew"],
+                         "voxel": float(row["voxel"]), "rpe_mean": float(row["rpe_mean"]),
+                         "ms": float(row["ms"])})
+    svg(runs, os.path.join(out_dir, "accuracy_time.svg"))
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--redraw":
+        redraw(sys.argv[2])
+        return
     if len(sys.argv) != 3:
         sys.exit(__doc__)
     runs_dir, out_dir = sys.argv[1], sys.argv[2]
     os.makedirs(out_dir, exist_ok=True)
-    runs, per_frame = [], {}
+    runs, per_frame, frame_rows = [], {}, []
     for name in sorted(os.listdir(runs_dir)):
         deskew, voxel = name.split("_")
         for file, run, label in METHODS:
@@ -131,10 +157,14 @@ def main():
             rpe, ms = read_frames(path)
             key = (label, deskew, float(voxel))
             per_frame[key] = rpe
+            for k, (e, t) in enumerate(zip(rpe, ms)):
+                frame_rows.append(f"{label},{deskew},{voxel},{k + 1},{e:.4f},{t:.2f}")
             runs.append({"method": label, "deskew": deskew, "voxel": float(voxel),
                          "pairs": len(rpe), "rpe_mean": rpe.mean(),
                          "rpe_median": float(np.median(rpe)), "gross": int((rpe > 10).sum()),
                          "ms": float(np.median(ms)), "ms_mean": ms.mean()})
+    with open(os.path.join(out_dir, "per_frame.csv"), "w") as f:
+        f.write("method,deskew,voxel,pair,rpe_t_cm,ms\n" + "\n".join(frame_rows) + "\n")
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(runs[0].keys()))
         w.writeheader()

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on an embedded default (no data download): install what is missing, build the
 # library and the two programs, simulate a short HDL-64E-like sequence of a street with moving
-# cars and pedestrians, and run frame-to-frame odometry on it with our registration weighted by
+# cars and pedestrians (raw sweeps, motion-distorted as KITTI's), and run frame-to-frame
+# odometry on it (deskewed, as wgicp_odometry does for raw sweeps) with our registration weighted by
 # the shipped model (models/wgicp_default.wgnn, 25 % of the points rejected),
 # pcl::GeneralizedIterativeClosestPoint and our registration without weights, side by side.
 # Outputs (poses, per-frame CSV, trajectory.png) land in build/demo/.

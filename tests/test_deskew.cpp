@@ -113,3 +113,50 @@ TEST(Deskew, PutsADistortedSweepBackInPlace)
   EXPECT_TRUE(std::isnan(x));
   EXPECT_EQ(y, 1.0f);
 }
+
+TEST(Deskew, TimesFromATimeFieldInAnyUnit)
+{
+  using pcl_wgicp::core::sweepTimesFromStamps;
+  // One 0.1 s sweep in seconds (absolute, as Hesai writes), ms, us and ns (Ouster).
+  for (const double unit : { 1.0, 1e3, 1e6, 1e9 }) {
+    const double start = unit == 1.0 ? 1.7e9 : 0.0;
+    const std::vector<float> tau
+        = sweepTimesFromStamps({ start, start + 0.025 * unit, start + 0.1 * unit });
+    ASSERT_EQ(tau.size(), 3u) << unit;
+    EXPECT_NEAR(tau[0], -0.05, 1e-6) << unit; // relative to the sweep's middle
+    EXPECT_NEAR(tau[1], -0.025, 1e-6) << unit;
+    EXPECT_NEAR(tau[2], 0.05, 1e-6) << unit;
+  }
+  const std::vector<float> with_nan = sweepTimesFromStamps({ 0.0, std::nan(""), 0.1 });
+  EXPECT_TRUE(std::isnan(with_nan[1]));
+  EXPECT_TRUE(sweepTimesFromStamps({ 5.0, 5.0 }).empty()); // no timing in it
+  EXPECT_TRUE(sweepTimesFromStamps({}).empty());
+  EXPECT_THROW(sweepTimesFromStamps({ 0.0, 3.0 }), std::invalid_argument); // 3 s
+}
+
+TEST(Deskew, ATimeFieldDeskewsAsTheAzimuthDoes)
+{
+  // A point's own time gives the azimuth's correction; a time outside the tabulated
+  // sweep is still exact; a NaN time falls back on the azimuth.
+  const SweepMotion sweep(motion(2.0, 1.0, 0.1), 0.1);
+  const SweepModel kitti;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-30.0f, 30.0f);
+  for (int k = 0; k < 200; ++k) {
+    float x = u(rng), y = u(rng), z = 0.1f * u(rng);
+    float ax = x, ay = y, az = z, tx = x, ty = y, tz = z, nx = x, ny = y, nz = z;
+    sweep.apply(ax, ay, az);
+    sweep.applyAt(sweepTime(x, y, kitti), tx, ty, tz);
+    sweep.applyAt(std::nan(""), nx, ny, nz);
+    EXPECT_NEAR(tx, ax, 2e-3f);
+    EXPECT_NEAR(ty, ay, 2e-3f);
+    EXPECT_EQ(nx, ax);
+    EXPECT_EQ(nz, az);
+  }
+  float x = 10.0f, y = 0.0f, z = 0.0f;
+  sweep.applyAt(0.08, x, y, z); // past the sweep's end: the exact screw at 0.08 s
+  const Eigen::Vector4d expected
+      = sweep.at(0.08) * Eigen::Vector4d(10.0, 0.0, 0.0, 1.0);
+  EXPECT_NEAR(x, expected.x(), 1e-4);
+  EXPECT_NEAR(y, expected.y(), 1e-4);
+}

@@ -84,6 +84,11 @@ TEST(Examples, SimulateThenOdometry)
   ASSERT_EQ(odo.status, 0) << odo.output;
   EXPECT_NE(odo.output.find("reference poses: " + (dir / "seq") + "/poses.txt"),
             std::string::npos);
+  // The simulator writes raw (motion-distorted) sweeps; the odometry sees it and
+  // deskews.
+  EXPECT_NE(odo.output.find("scans: deskewed by azimuth"), std::string::npos)
+      << odo.output;
+  EXPECT_NE(odo.output.find("(auto: raw spinning-lidar sweeps"), std::string::npos);
   const auto poses = pcl_wgicp::loadKittiPoses(dir / "run/wgicp_poses.txt");
   const auto truth = pcl_wgicp::loadKittiPoses(dir / "seq/poses.txt");
   ASSERT_EQ(poses.size(), 5u);

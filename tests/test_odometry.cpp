@@ -268,3 +268,30 @@ TEST(Odometry, RecognisesARawSpinningSweep)
   EXPECT_FALSE(odometry::looksLikeSpinningSweep(moved));
   EXPECT_FALSE(odometry::looksLikeSpinningSweep(CloudI()));
 }
+
+TEST(Odometry, DeskewsByPerPointTimesWhenGiven)
+{
+  // Times equal to the azimuth's give the azimuth's poses; times of the wrong size are
+  // refused.
+  odometry::OdometryOptions o = options();
+  o.deskew = true;
+  odometry::Odometry<pcl::PointXYZI> by_azimuth(o), by_time(o);
+  const core::SweepModel kitti;
+  for (const auto& scan : drive().scans) {
+    auto times = std::make_shared<std::vector<float>>();
+    for (const auto& p : *scan)
+      times->push_back(static_cast<float>(core::sweepTime(p.x, p.y, kitti)));
+    by_azimuth.addFrame(scan);
+    by_time.addFrame(scan, times);
+  }
+  for (std::size_t i = 0; i < drive().scans.size(); ++i)
+    EXPECT_LT((by_azimuth.getPoses()[i].topRightCorner<3, 1>()
+               - by_time.getPoses()[i].topRightCorner<3, 1>())
+                  .norm(),
+              2e-4)
+        << i;
+  odometry::Odometry<pcl::PointXYZI> bad(o);
+  EXPECT_THROW(
+      bad.addFrame(drive().scans[0], std::make_shared<std::vector<float>>(3, 0.f)),
+      odometry::OdometryError);
+}

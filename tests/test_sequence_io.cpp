@@ -223,6 +223,35 @@ TEST(Sequence, PcdWithoutIntensityReadsZero)
   EXPECT_EQ((*loaded)[1].intensity, 0.f);
 }
 
+TEST(Sequence, PcdPerPointTimeField)
+{
+  // An Ouster-style field: t in nanoseconds from the start of the sweep (uint32).
+  TempDir dir;
+  std::ofstream(dir.file("timed.pcd"))
+      << "# .PCD v0.7\nVERSION 0.7\n"
+         "FIELDS x y z intensity t\nSIZE 4 4 4 4 4\n"
+         "TYPE F F F F U\nCOUNT 1 1 1 1 1\nWIDTH 3\n"
+         "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\n"
+         "DATA ascii\n1 2 3 0.5 0\n4 5 6 0.5 50000000\n"
+         "7 8 9 0.5 100000000\n";
+  pcl_wgicp::io::PointTimes times;
+  const auto loaded = pcl_wgicp::loadPcd(dir.file("timed.pcd"), &times);
+  ASSERT_EQ(loaded->size(), 3u);
+  EXPECT_EQ((*loaded)[2].z, 9.f);
+  EXPECT_EQ(times.field, "t");
+  ASSERT_EQ(times.values.size(), 3u);
+  EXPECT_EQ(times.values[2], 1e8); // read as double: exact
+  // Without the field (or without asking) there are no times.
+  pcl::PointCloud<pcl::PointXYZ> plain;
+  plain.push_back(pcl::PointXYZ(1.f, 2.f, 3.f));
+  pcl::io::savePCDFileBinary(dir.file("plain.pcd"), plain);
+  pcl_wgicp::loadPcd(dir.file("plain.pcd"), &times);
+  EXPECT_TRUE(times.field.empty());
+  EXPECT_TRUE(times.values.empty());
+  EXPECT_TRUE(pcl_wgicp::io::isTimeField("timestamp"));
+  EXPECT_FALSE(pcl_wgicp::io::isTimeField("intensity"));
+}
+
 TEST(Sequence, PcdTruncatedBinaryNamesByteOffset)
 {
   TempDir dir;

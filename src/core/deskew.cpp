@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
+#include <string>
 
 namespace pcl_wgicp
 {
@@ -92,6 +94,54 @@ SweepMotion::apply(float& x, float& y, float& z) const
   x = q.x();
   y = q.y();
   z = q.z();
+}
+
+void
+SweepMotion::applyAt(double tau, float& x, float& y, float& z) const
+{
+  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+    return;
+  if (!std::isfinite(tau)) {
+    apply(x, y, z);
+    return;
+  }
+  const int bins = static_cast<int>(table_.size());
+  const double position = (tau / sweep_.period + 0.5) * bins;
+  Eigen::Matrix<float, 3, 4> M;
+  if (position >= 0.0 && position < bins)
+    M = table_[static_cast<int>(position)];
+  else // outside the tabulated sweep (a lidar slower than the model): exactly
+    M = at(tau).topRows<3>().cast<float>();
+  const Eigen::Vector3f q = M.leftCols<3>() * Eigen::Vector3f(x, y, z) + M.col(3);
+  x = q.x();
+  y = q.y();
+  z = q.z();
+}
+
+std::vector<float>
+sweepTimesFromStamps(const std::vector<double>& stamps)
+{
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const double t : stamps)
+    if (std::isfinite(t)) {
+      lo = std::min(lo, t);
+      hi = std::max(hi, t);
+    }
+  if (!(hi > lo))
+    return {};
+  const double span = hi - lo;
+  // The unit from the span of one sweep (0.05-0.2 s): seconds, ms, us or ns.
+  const double scale = span < 10.0 ? 1.0 : span < 1e4 ? 1e-3 : span < 1e7 ? 1e-6 : 1e-9;
+  if (span * scale > 1.0)
+    throw std::invalid_argument("sweepTimesFromStamps: the per-point times span "
+                                + std::to_string(span * scale)
+                                + " s, more than one sweep");
+  const double middle = 0.5 * (lo + hi);
+  std::vector<float> tau(stamps.size());
+  for (std::size_t i = 0; i < stamps.size(); ++i)
+    tau[i] = std::isfinite(stamps[i]) ? static_cast<float>((stamps[i] - middle) * scale)
+                                      : std::numeric_limits<float>::quiet_NaN();
+  return tau;
 }
 
 } // namespace core

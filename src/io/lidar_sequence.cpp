@@ -54,14 +54,18 @@ LidarSequence::LidarSequence(const std::string& folder)
 }
 
 pcl::PointCloud<pcl::PointXYZI>::Ptr
-LidarSequence::load(std::size_t i) const
+LidarSequence::load(std::size_t i, PointTimes* times) const
 {
+  if (times) {
+    times->field.clear();
+    times->values.clear();
+  }
   if (i >= frame_paths_.size())
     throw std::out_of_range("pcl_wgicp::LidarSequence::load: frame " + std::to_string(i)
                             + " of a " + std::to_string(frame_paths_.size())
                             + "-frame sequence");
   pcl::PointCloud<pcl::PointXYZI>::Ptr cloud = format_ == Format::PCD
-                                                   ? loadPcd(frame_paths_[i])
+                                                   ? loadPcd(frame_paths_[i], times)
                                                    : loadKittiBin(frame_paths_[i]);
   cloud->header.seq = static_cast<std::uint32_t>(i);
   cloud->header.frame_id = "velodyne";

@@ -33,40 +33,40 @@ using detail::readWholeFile;
 using detail::splitLines;
 using detail::splitWords;
 
-/** One scalar of a PCLPointCloud2 field, converted to float. */
-float
+/** One scalar of a PCLPointCloud2 field, as a double (exact for every PCD type). */
+double
 readScalar(const std::uint8_t* p, std::uint8_t datatype)
 {
   switch (datatype) {
   case pcl::PCLPointField::INT8: {
     std::int8_t v;
     std::memcpy(&v, p, 1);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   case pcl::PCLPointField::UINT8: {
     std::uint8_t v;
     std::memcpy(&v, p, 1);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   case pcl::PCLPointField::INT16: {
     std::int16_t v;
     std::memcpy(&v, p, 2);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   case pcl::PCLPointField::UINT16: {
     std::uint16_t v;
     std::memcpy(&v, p, 2);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   case pcl::PCLPointField::INT32: {
     std::int32_t v;
     std::memcpy(&v, p, 4);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   case pcl::PCLPointField::UINT32: {
     std::uint32_t v;
     std::memcpy(&v, p, 4);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   case pcl::PCLPointField::FLOAT32: {
     float v;
@@ -76,12 +76,23 @@ readScalar(const std::uint8_t* p, std::uint8_t datatype)
   case pcl::PCLPointField::FLOAT64: {
     double v;
     std::memcpy(&v, p, 8);
-    return static_cast<float>(v);
+    return static_cast<double>(v);
   }
   default:
-    return std::numeric_limits<float>::quiet_NaN();
+    return std::numeric_limits<double>::quiet_NaN();
   }
 }
+
+} // namespace
+
+bool
+isTimeField(const std::string& name)
+{
+  return name == "t" || name == "time" || name == "timestamp" || name == "time_stamp";
+}
+
+namespace
+{
 
 /** The word after `key` on the header line starting with it ("?" if none). */
 std::string
@@ -202,8 +213,12 @@ checkDataSection(const std::string& path,
 } // namespace
 
 pcl::PointCloud<pcl::PointXYZI>::Ptr
-loadPcd(const std::string& path)
+loadPcd(const std::string& path, PointTimes* times)
 {
+  if (times) {
+    times->field.clear();
+    times->values.clear();
+  }
   if (!std::ifstream(path, std::ios::binary))
     fail(path, std::string("cannot open for reading (") + std::strerror(errno) + ")");
   // The file's bytes and the cloud's points reuse the storage of earlier reads on this
@@ -263,7 +278,10 @@ loadPcd(const std::string& path)
   const pcl::PCLPointField* fy = nullptr;
   const pcl::PCLPointField* fz = nullptr;
   const pcl::PCLPointField* fi = nullptr;
+  const pcl::PCLPointField* ft = nullptr;
   for (const pcl::PCLPointField& f : blob.fields) {
+    if (times && !ft && isTimeField(f.name))
+      ft = &f;
     if (f.name == "x")
       fx = &f;
     else if (f.name == "y")
@@ -275,7 +293,7 @@ loadPcd(const std::string& path)
   }
   if (!fx || !fy || !fz)
     fail(path, "has no x, y and z fields");
-  for (const pcl::PCLPointField* f : { fx, fy, fz, fi })
+  for (const pcl::PCLPointField* f : { fx, fy, fz, fi, ft })
     if (f && (!isKnownDatatype(f->datatype) || f->offset >= blob.point_step))
       fail(path, "field '" + f->name + "' has an unsupported type");
 
@@ -288,15 +306,22 @@ loadPcd(const std::string& path)
         delete c;
       });
   cloud->points = common::SpareBuffers<Points>::take(n);
+  if (ft) {
+    times->field = ft->name;
+    times->values.resize(n);
+  }
   cloud->resize(n);
   bool dense = true;
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* base = blob.data.data() + i * blob.point_step;
     pcl::PointXYZI& p = (*cloud)[i];
-    p.x = readScalar(base + fx->offset, fx->datatype);
-    p.y = readScalar(base + fy->offset, fy->datatype);
-    p.z = readScalar(base + fz->offset, fz->datatype);
-    p.intensity = fi ? readScalar(base + fi->offset, fi->datatype) : 0.0f;
+    p.x = static_cast<float>(readScalar(base + fx->offset, fx->datatype));
+    p.y = static_cast<float>(readScalar(base + fy->offset, fy->datatype));
+    p.z = static_cast<float>(readScalar(base + fz->offset, fz->datatype));
+    p.intensity
+        = fi ? static_cast<float>(readScalar(base + fi->offset, fi->datatype)) : 0.0f;
+    if (ft)
+      times->values[i] = readScalar(base + ft->offset, ft->datatype);
     dense = dense && std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
   }
   cloud->width = blob.width;

@@ -106,10 +106,12 @@ Mapper::Mapper(const MappingOptions& options)
 Mapper::~Mapper() = default;
 
 const odometry::FrameRecord&
-Mapper::addFrame(const Cloud::ConstPtr& scan)
+Mapper::addFrame(const Cloud::ConstPtr& scan,
+                 std::shared_ptr<const std::vector<float>> times)
 {
   auto t = Clock::now();
-  const odometry::FrameRecord& record = impl_->odometry.addFrame(scan);
+  const odometry::FrameRecord& record
+      = impl_->odometry.addFrame(scan, std::move(times));
   impl_->times.odometry += msSince(t);
   if (record.keyframe)
     impl_->addKeyframe(record);

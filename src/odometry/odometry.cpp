@@ -114,7 +114,9 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
   /** Deskewing: the motion is known (from the first registration on), and the raw
    * scans of frames 0 and 1 until then. */
   bool motion_known = false;
-  std::vector<typename Cloud::ConstPtr> first_raw;
+  std::vector<
+      std::pair<typename Cloud::ConstPtr, std::shared_ptr<const std::vector<float>>>>
+      first_raw;
   /** The pose T_0_k of the last keyframe. */
   Eigen::Matrix4d last_keyframe = Eigen::Matrix4d::Identity();
 };
@@ -184,11 +186,25 @@ template <typename PointT, typename Scalar>
 const FrameRecord&
 Odometry<PointT, Scalar>::addFrame(const typename Cloud::ConstPtr& scan)
 {
+  return addFrame(scan, nullptr);
+}
+
+template <typename PointT, typename Scalar>
+const FrameRecord&
+Odometry<PointT, Scalar>::addFrame(const typename Cloud::ConstPtr& scan,
+                                   std::shared_ptr<const std::vector<float>> times)
+{
+  if (times && times->empty())
+    times.reset();
+  if (scan && times && times->size() != scan->size())
+    throw OdometryError("frame " + std::to_string(records_.size()) + ": "
+                        + std::to_string(times->size()) + " point times for "
+                        + std::to_string(scan->size()) + " points");
   StageTimes ms;
-  const Frame frame = prepare(scan, ms);
+  const Frame frame = prepare(scan, times.get(), ms);
   const bool learning_motion = options_.deskew && !impl_->motion_known;
   if (learning_motion)
-    impl_->first_raw.push_back(scan);
+    impl_->first_raw.push_back({ scan, times });
   const FrameRecord& record = track(frame, impl_->velocity, ms);
   if (!learning_motion || records_.size() < 2)
     return record;
@@ -196,13 +212,13 @@ Odometry<PointT, Scalar>::addFrame(const typename Cloud::ConstPtr& scan)
   // them again, deskewed with it, so that frame 2 (deskewed) meets a deskewed target:
   // a deskewed scan against a raw one is off by the whole sweep distortion.
   const Eigen::Matrix4d motion = record.relative;
-  const std::vector<typename Cloud::ConstPtr> raw = impl_->first_raw;
+  const auto raw = impl_->first_raw;
   reset();
   impl_->motion_known = true;
   impl_->velocity = motion;
   for (const auto& s : raw) {
     StageTimes again;
-    const Frame f = prepare(s, again);
+    const Frame f = prepare(s.first, s.second.get(), again);
     track(f, impl_->velocity, again);
   }
   return records_.back();
@@ -225,7 +241,9 @@ Odometry<PointT, Scalar>::addPreparedFrame(const Frame& frame,
 
 template <typename PointT, typename Scalar>
 typename Odometry<PointT, Scalar>::Frame
-Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan, StageTimes& ms)
+Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan,
+                                  const std::vector<float>* times,
+                                  StageTimes& ms)
 {
   if (!scan)
     throw OdometryError("frame " + std::to_string(records_.size()) + ": no cloud");
@@ -237,8 +255,14 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan, StageTim
     const core::SweepMotion motion(
         impl_->velocity, options_.frame_period, options_.sweep);
     typename Cloud::Ptr deskewed(new Cloud(*scan));
-    for (auto& p : *deskewed)
-      motion.apply(p.x, p.y, p.z);
+    if (times)
+      for (std::size_t i = 0; i < deskewed->size(); ++i) {
+        auto& p = (*deskewed)[i];
+        motion.applyAt((*times)[i], p.x, p.y, p.z);
+      }
+    else
+      for (auto& p : *deskewed)
+        motion.apply(p.x, p.y, p.z);
     input = deskewed;
     ms.deskew = msSince(t);
   }

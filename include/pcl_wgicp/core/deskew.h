@@ -39,6 +39,13 @@ struct SweepModel {
  * the origin gets 0. */
 double sweepTime(double x, double y, const SweepModel& sweep);
 
+/** \brief Per-point times relative to the sweep's middle, in seconds, from a scan's
+ * time field as the driver wrote it (absolute or relative; seconds, milliseconds,
+ * microseconds or nanoseconds, told apart by the span of one sweep). Empty when the
+ * stamps are all equal or none is finite (no timing to use); non-finite stamps give
+ * NaN. \throws std::invalid_argument when they span more than 1 s (not one sweep) */
+std::vector<float> sweepTimesFromStamps(const std::vector<double>& stamps);
+
 /** \brief The sensor's motion during one sweep, tabulated over time: deskews points. */
 class SweepMotion
 {
@@ -62,6 +69,11 @@ public:
   /** \brief Deskew one point (sensor frame at its time → reference sensor frame) with
    * the tabulated transform of its time. Non-finite points are left as they are. */
   void apply(float& x, float& y, float& z) const;
+
+  /** \brief Deskew one point taken at time tau (seconds relative to the reference, e.g.
+   * from a per-point time field: sweepTimesFromStamps) instead of its azimuth's time;
+   * a non-finite tau falls back on the azimuth (apply). */
+  void applyAt(double tau, float& x, float& y, float& z) const;
 
 private:
   SweepModel sweep_;

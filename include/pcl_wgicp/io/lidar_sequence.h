@@ -3,6 +3,7 @@
  */
 #pragma once
 
+#include <pcl_wgicp/io/pcd_reader.h>
 #include <pcl_wgicp/io/sequence_error.h>
 
 #include <pcl/point_cloud.h>
@@ -58,9 +59,12 @@ public:
   }
 
   /** \brief Load frame i. header.seq is set to i, header.frame_id to "velodyne".
+   * \param[out] times if not null, the frame's per-point time field (PCD only; empty
+   * field name when there is none)
    * \throws std::out_of_range for i ≥ size(), SequenceError for a malformed file
    */
-  pcl::PointCloud<pcl::PointXYZI>::Ptr load(std::size_t i) const;
+  pcl::PointCloud<pcl::PointXYZI>::Ptr load(std::size_t i,
+                                            PointTimes* times = nullptr) const;
 
 private:
   std::string folder_;

@@ -117,8 +117,12 @@ public:
   Mapper& operator=(const Mapper&) = delete;
 
   /** \brief Run one scan through the stages of the file comment.
+   * \param[in] times per-point times for deskewing, as odometry::Odometry::addFrame
+   * (null: from the azimuth)
    * \throws odometry::OdometryError as odometry::Odometry::addFrame */
-  const odometry::FrameRecord& addFrame(const Cloud::ConstPtr& scan);
+  const odometry::FrameRecord& addFrame(const Cloud::ConstPtr& scan,
+                                        std::shared_ptr<const std::vector<float>> times
+                                        = nullptr);
 
   /** \brief Solve the pose graph once more (call after the last frame). */
   void optimize();

@@ -179,6 +179,13 @@ public:
    *         downsampling (no pose is produced) */
   const FrameRecord& addFrame(const typename Cloud::ConstPtr& scan);
 
+  /** \brief As addFrame(scan), deskewing (OdometryOptions::deskew) by per-point times
+   * instead of the azimuth: seconds relative to the sweep's middle, indexed like the
+   * scan (core::sweepTimesFromStamps turns a driver's time field into them). Null or
+   * empty: the azimuth. \throws OdometryError also for times not sized like the scan */
+  const FrameRecord& addFrame(const typename Cloud::ConstPtr& scan,
+                              std::shared_ptr<const std::vector<float>> times);
+
   /** \brief Register a prepared frame from the constant-velocity guess. \throws as
    * addFrame */
   const FrameRecord& addPreparedFrame(const Frame& frame);
@@ -213,7 +220,9 @@ private:
   struct Impl;
 
   /** Stages 2-3: downsample, estimate weights. */
-  Frame prepare(const typename Cloud::ConstPtr& scan, StageTimes& ms);
+  Frame prepare(const typename Cloud::ConstPtr& scan,
+                const std::vector<float>* times,
+                StageTimes& ms);
 
   /** Stages 4-6 with the given guess. */
   const FrameRecord&
