@@ -80,6 +80,17 @@ os.makedirs(os.path.join(d, "seq_empty"), exist_ok=True)
 seq("seq_nanpose", [frame(0), frame(-0.1)], ident(0) + "1 0 0 nan 0 1 0 0 0 0 1 0\n")
 seq("seq_blankpose", [frame(0), frame(-0.1)], ident(0) + "\n" + ident(0.1))
 seq("seq_shortpose", [frame(0), frame(-0.1), frame(-0.2)], ident(0))
+# PCD frames with a per-point time field t: one sweep (ns), and one spanning 3 s.
+def timed(dx, span):
+    head = ("VERSION 0.7\nFIELDS x y z intensity t\nSIZE 4 4 4 4 8\nTYPE F F F F F\n"
+            f"COUNT 1 1 1 1 1\nWIDTH {len(pts)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
+            f"POINTS {len(pts)}\nDATA binary\n")
+    return head.encode() + b"".join(struct.pack("<4fd", x + dx, y, z, i, span * k / len(pts))
+                                    for k, (x, y, z, i) in enumerate(pts))
+for name, span in (("seq_timed", 1e8), ("seq_timed_long", 3.0)):
+    os.makedirs(os.path.join(d, name), exist_ok=True)
+    for k in range(3):
+        w(os.path.join(name, "%06d.pcd" % k), timed(-0.1 * k, span))
 PY
 
 printf '| # | program | case | exit | last line printed |\n|---:|---|---|---:|---|\n'
@@ -163,6 +174,12 @@ run 1 $O "pose file shorter than the sequence" seq_shortpose -voxel 0.3
 run 1 $O "-voxel 0" seq_good -voxel 0
 run 1 $O "-max_frames -1" seq_good -max_frames -1
 run 1 $O "-model bit-flipped" seq_good -model flipped.wgnn
+run 0 $O "control: PCD frames with a time field (ns)" seq_timed -voxel 0.3
+run 1 $O "time field spanning 3 s" seq_timed_long -voxel 0.3
+run 1 $O "-deskew sometimes" seq_good -deskew sometimes
+run 1 $O "-motion_prior -1" seq_good -motion_prior -1
+run 1 $O "-rejection_threshold without -model" seq_good -rejection_threshold 0.4
+run 1 $O "-first past the end" seq_good -first 5
 M=wgicp_mapping
 run 0 $M "control: 3-frame KITTI folder" seq_good -voxel 0.3 -out map
 run 1 $M "no -out" seq_good
@@ -178,6 +195,8 @@ S=wgicp_simulate
 run 1 $S "no -out" -frames 2
 run 1 $S "-frames 0" -out sim -frames 0
 run 1 $S "-azimuth_step 0" -out sim -frames 2 -azimuth_step 0
+run 1 $S "-sweep 0.5" -out sim -frames 2 -sweep 0.5
+run 1 $S "-traffic -1" -out sim -frames 2 -traffic -1
 run 1 $S "-trajectory with a NaN" -out sim -frames 2 -trajectory guess_nan.txt
 run 1 $S "-calib missing file" -out sim -frames 2 -calib nothere.txt
 T=wgicp_train
