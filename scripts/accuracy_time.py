@@ -158,7 +158,7 @@ def main():
             key = (label, deskew, float(voxel))
             per_frame[key] = rpe
             for k, (e, t) in enumerate(zip(rpe, ms)):
-                frame_rows.append(f"{label},{deskew},{voxel},{k + 1},{e:.4f},{t:.2f}")
+                frame_rows.append(f'"{label}",{deskew},{voxel},{k + 1},{e:.4f},{t:.2f}')
             runs.append({"method": label, "deskew": deskew, "voxel": float(voxel),
                          "pairs": len(rpe), "rpe_mean": rpe.mean(),
                          "rpe_median": float(np.median(rpe)), "gross": int((rpe > 10).sum()),
