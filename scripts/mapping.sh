@@ -53,12 +53,12 @@ for s in "${sequences[@]+"${sequences[@]}"}"; do
   if [ ! -f "$seq/poses.txt" ]; then
     echo "== simulating KITTI $s ($frames frames)"
     "$BIN/wgicp_simulate" -out "$seq" -frames "$frames" -seed 1 -threads "$THREADS" \
-      -trajectory "$DATA/kitti_odometry_poses/$s.txt" > /dev/null 2>&1
+      -sweep 0 -trajectory "$DATA/kitti_odometry_poses/$s.txt" > /dev/null 2>&1
   fi
-  run "sim${s}_frame_to_frame" "$seq" -keyframes 0 -no_loops
-  run "sim${s}_scan_to_map" "$seq" -no_loops
-  run "sim${s}_loops" "$seq"
-  run "sim${s}_loops_weights" "$seq" -model wgicp_default.wgnn -rejection 0.25
+  run "sim${s}_frame_to_frame" "$seq" -deskew off -keyframes 0 -no_loops
+  run "sim${s}_scan_to_map" "$seq" -deskew off -no_loops
+  run "sim${s}_loops" "$seq" -deskew off
+  run "sim${s}_loops_weights" "$seq" -deskew off -model wgicp_default.wgnn -rejection 0.25
   if /usr/bin/python3 -c "import numpy" 2> /dev/null; then
     for r in loops loops_weights; do
       /usr/bin/python3 scripts/loop_stats.py "$seq" "$WORK/sim${s}_$r" | tee "$OUT/sim${s}_$r/loop_stats.txt"
@@ -68,11 +68,11 @@ done
 [ "${1:-}" = "--only-05" ] && exit 0
 
 raw="$DATA/kitti_raw_0005_even"
-run real_frame_to_frame "$raw" -keyframes 0 -no_loops
-run real_scan_to_map "$raw" -no_loops
-run real_frame_to_frame_deskewed "$raw" -keyframes 0 -no_loops -deskew -frame_period 0.2
-run real_scan_to_map_deskewed "$raw" -no_loops -deskew -frame_period 0.2
-run real_scan_to_map_deskewed_weights "$raw" -no_loops -deskew -frame_period 0.2 \
+run real_frame_to_frame "$raw" -deskew off -keyframes 0 -no_loops
+run real_scan_to_map "$raw" -deskew off -no_loops
+run real_frame_to_frame_deskewed "$raw" -keyframes 0 -no_loops -deskew on -frame_period 0.2
+run real_scan_to_map_deskewed "$raw" -no_loops -deskew on -frame_period 0.2
+run real_scan_to_map_deskewed_weights "$raw" -no_loops -deskew on -frame_period 0.2 \
   -model wgicp_default.wgnn -rejection 0.25
 if /usr/bin/python3 -c "import numpy" 2> /dev/null; then
   reference="$raw/poses_reference.txt"
