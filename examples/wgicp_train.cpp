@@ -248,60 +248,43 @@ main(int argc, char** argv)
       validation_names.push_back(val_seq->name);
     }
     const std::string data_for_sim = have_data ? data : std::string();
-    for (int i = 0; i < sim_train; ++i) {
-      pcl_wgicp::train::SimulatedDrive drive
-          = splits.sim_train[static_cast<std::size_t>(i)];
-      if (sim_frames > 0)
-        drive.frames = static_cast<std::size_t>(sim_frames);
-      auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::simulateDrive(drive, data_for_sim, sim, voxel));
-      std::printf("  simulated train %s (%zu points in the first frame), %.0f s\n",
-                  seq->name.c_str(),
-                  seq->clouds[0]->size(),
-                  seconds());
-      provenance << "train " << seq->name << "; ";
-      trainer.addTrainingSequence(seq);
-    }
     pcl_wgicp::LidarSimulatorParameters traffic = sim;
     traffic.scene.traffic_vehicles = pcl_wgicp::train::DataSplits::kTrafficVehicles;
-    for (int i = 0; i < sim_traffic; ++i) {
-      pcl_wgicp::train::SimulatedDrive drive
-          = splits.sim_train_traffic[static_cast<std::size_t>(i)];
+    // One simulated drive for training or validation, in traffic or not.
+    auto addSimulated = [&](pcl_wgicp::train::SimulatedDrive drive,
+                            bool in_traffic,
+                            bool training) {
       if (sim_frames > 0)
         drive.frames = static_cast<std::size_t>(sim_frames);
       auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::simulateDrive(drive, data_for_sim, traffic, voxel));
-      seq->name += " traffic";
-      std::printf("  simulated train %s (%zu points in the first frame), %.0f s\n",
-                  seq->name.c_str(),
-                  seq->clouds[0]->size(),
-                  seconds());
-      provenance << "train " << seq->name << "; ";
-      trainer.addTrainingSequence(seq);
-    }
-    for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_validation_traffic) {
-      if (sim_traffic == 0)
-        break;
-      if (sim_frames > 0)
-        drive.frames = static_cast<std::size_t>(sim_frames);
-      auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::simulateDrive(drive, data_for_sim, traffic, voxel));
-      seq->name += " traffic";
-      std::printf("  simulated validation %s\n", seq->name.c_str());
-      provenance << "val " << seq->name << "; ";
-      trainer.addValidationSequence(seq);
-      validation_names.push_back(seq->name);
-    }
-    for (pcl_wgicp::train::SimulatedDrive drive : splits.sim_validation) {
-      if (sim_frames > 0)
-        drive.frames = static_cast<std::size_t>(sim_frames);
-      auto seq = std::make_shared<pcl_wgicp::train::Sequence>(
-          pcl_wgicp::train::simulateDrive(drive, data_for_sim, sim, voxel));
-      std::printf("  simulated validation %s\n", seq->name.c_str());
-      provenance << "val " << seq->name << "; ";
-      trainer.addValidationSequence(seq);
-      validation_names.push_back(seq->name);
-    }
+          pcl_wgicp::train::simulateDrive(
+              drive, data_for_sim, in_traffic ? traffic : sim, voxel));
+      if (in_traffic)
+        seq->name += " traffic";
+      if (training) {
+        std::printf("  simulated train %s (%zu points in the first frame), %.0f s\n",
+                    seq->name.c_str(),
+                    seq->clouds[0]->size(),
+                    seconds());
+        provenance << "train " << seq->name << "; ";
+        trainer.addTrainingSequence(seq);
+      } else {
+        std::printf("  simulated validation %s\n", seq->name.c_str());
+        provenance << "val " << seq->name << "; ";
+        trainer.addValidationSequence(seq);
+        validation_names.push_back(seq->name);
+      }
+    };
+    for (int i = 0; i < sim_train; ++i)
+      addSimulated(splits.sim_train[static_cast<std::size_t>(i)], false, true);
+    for (int i = 0; i < sim_traffic; ++i)
+      addSimulated(splits.sim_train_traffic[static_cast<std::size_t>(i)], true, true);
+    if (sim_traffic > 0)
+      for (const pcl_wgicp::train::SimulatedDrive& drive :
+           splits.sim_validation_traffic)
+        addSimulated(drive, true, false);
+    for (const pcl_wgicp::train::SimulatedDrive& drive : splits.sim_validation)
+      addSimulated(drive, false, false);
     if (trainer.numTrainingPairs() == 0)
       failWith("no training pairs (use the real scans or -sim_train >= 1)");
     std::printf("%zu training pairs; data ready in %.0f s\n",

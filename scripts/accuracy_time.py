@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 
+import bootstrap
+
 METHODS = [  # (file in the run, run, label)
     ("wgicp_unweighted", "r25", "ours, plain"),
     ("wgicp_weighted", "r25", "ours, learned 25 %"),
@@ -35,11 +37,6 @@ def read_frames(path):
                       + float(row["ms_alignment"]))
     return np.array(rpe), np.array(ms)
 
-
-def bootstrap(d, resamples=10000, seed=1):
-    rng = np.random.default_rng(seed)
-    means = d[rng.integers(0, len(d), size=(resamples, len(d)))].mean(axis=1)
-    return np.percentile(means, 2.5), np.percentile(means, 97.5)
 
 
 def nice_ticks(lo, hi, n=6, log=False):
@@ -178,7 +175,7 @@ def main():
     ref = per_frame[("pcl::GICP", "off", 0.5)]
     for r in sorted(runs, key=lambda r: (r["method"], r["deskew"], r["voxel"])):
         d = per_frame[(r["method"], r["deskew"], r["voxel"])] - ref
-        lo, hi = bootstrap(d)
+        lo, hi = bootstrap.interval(d)
         lines.append(
             f'| {r["method"]} | {"deskewed" if r["deskew"] == "on" else "raw"} | {r["voxel"]:g} | '
             f'{r["rpe_mean"]:.3f} | {r["rpe_median"]:.3f} | {r["gross"]} | {r["ms"]:.1f} | '

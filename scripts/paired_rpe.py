@@ -13,6 +13,8 @@ held-out test frames). Needs python3-numpy.
 import argparse
 import numpy as np
 
+import bootstrap
+
 
 def load(path):
     rows = np.loadtxt(path, ndmin=2).reshape(-1, 3, 4)
@@ -48,9 +50,7 @@ def main():
     ea, eb = ea[args.from_frame:n], eb[args.from_frame:n]  # pair k is (k, k + 1)
     n = len(ea)
     d = eb - ea
-    rng = np.random.default_rng(1)
-    means = d[rng.integers(0, n, size=(10000, n))].mean(axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
+    lo, hi = bootstrap.interval(d)
     print("%d pairs%s; RPE mean / median (cm): %s %.3f / %.3f, %s %.3f / %.3f" % (
         n, " from frame %d" % args.from_frame if args.from_frame else "", args.label_a, 100 * ea.mean(), 100 * np.median(ea), args.label_b,
         100 * eb.mean(), 100 * np.median(eb)))

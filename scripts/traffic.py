@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 
+import bootstrap
+
 METHODS = [("plain", "r25", "wgicp_unweighted"), ("learned 25 %", "r25", "wgicp_weighted"),
            ("learned 50 %", "r50", "wgicp_weighted"),
            ("adaptive w<0.45", "adaptive", "wgicp_weighted"), ("pcl::GICP", "r25", "pcl_gicp")]
@@ -28,11 +30,6 @@ def truth_steps(seq):
     poses = np.loadtxt(os.path.join(seq, "poses.txt"), ndmin=2)[:, [3, 7, 11]]
     return np.linalg.norm(np.diff(poses, axis=0), axis=1)
 
-
-def bootstrap(d, resamples=10000, seed=1):
-    rng = np.random.default_rng(seed)
-    means = d[rng.integers(0, len(d), size=(resamples, len(d)))].mean(axis=1)
-    return np.percentile(means, 2.5), np.percentile(means, 97.5)
 
 
 def main():
@@ -60,7 +57,7 @@ def main():
         plain = rpe["plain"]
         for label, _, _ in METHODS:
             d = rpe[label] - plain
-            lo, hi = bootstrap(d)
+            lo, hi = bootstrap.interval(d)
             lines.append(f"| {label} | {len(d)} | {rpe[label].mean():.3f} | {np.median(rpe[label]):.3f} | "
                          f"{int((rpe[label] > 10).sum())} | {ratio[label]:.3f} | "
                          f"{rpe[label].mean() / plain.mean():.2f} | "
