@@ -74,10 +74,11 @@ printHelp(const char* program)
       "  -seeds <n>            random-rejection seeds (default 3)\n"
       "  -sim_frames <n>       frames per simulated drive (default 40)\n"
       "  -threads <n>          threads (default: all cores)\n"
-      "  -deskew <on|off>      deskew the real scans (default on; core/deskew.h, "
+      "  -deskew <on|off|own>  deskew the real scans (default on; core/deskew.h, "
       "with plain odometry's\n"
       "                        causal motion estimates; the same scans for every "
-      "method)\n"
+      "method); own: with\n"
+      "                        each frame's own estimated motion (a second pass)\n"
       "  -split <test|validation>  real frames: the held-out test split [55, 77) "
       "(default) or the\n"
       "                        validation split [44, 55) to select settings on (the "
@@ -353,8 +354,8 @@ main(int argc, char** argv)
     std::string deskew_flag = "on", split = "test";
     cli::parseArgument(argc, argv, "-deskew", deskew_flag);
     cli::parseArgument(argc, argv, "-split", split);
-    if (deskew_flag != "on" && deskew_flag != "off")
-      failWith("-deskew must be on or off");
+    if (deskew_flag != "on" && deskew_flag != "off" && deskew_flag != "own")
+      failWith("-deskew must be on, off or own");
     if (split != "test" && split != "validation")
       failWith("-split must be test or validation");
     std::vector<double> priors{ 0.01 }, thresholds{ 0.5 };
@@ -409,10 +410,17 @@ main(int argc, char** argv)
       const std::string poses = real + "/poses_reference.txt";
       datasets.push_back(
           { test ? "real (held-out frames)" : "real (validation frames)",
-            { deskew_flag == "on" ? pcl_wgicp::train::loadRealSequenceDeskewed(
-                  real, poses, first, last, voxel, splits.real_frame_period, threads)
-                                  : pcl_wgicp::train::loadRealSequence(
-                                      real, poses, first, last, voxel) } });
+            { deskew_flag != "off"
+                  ? pcl_wgicp::train::loadRealSequenceDeskewed(real,
+                                                               poses,
+                                                               first,
+                                                               last,
+                                                               voxel,
+                                                               splits.real_frame_period,
+                                                               threads,
+                                                               deskew_flag == "own")
+                  : pcl_wgicp::train::loadRealSequence(
+                      real, poses, first, last, voxel) } });
     } else {
       std::printf("no data folder at %s: simulated drives on the built-in path only\n",
                   data.c_str());

@@ -101,6 +101,10 @@ printHelp(const char* program)
       "raw sweep; -no_deskew = off\n"
       "  -frame_period <s>     seconds between frames, for deskewing (default: from "
       "times.txt, else 0.1)\n"
+      "  -deskew_passes <n>    1, or 2: deskew again with each frame's own registered "
+      "motion and register\n"
+      "                        once more (about twice the registration time; default "
+      "1)\n"
       "  -motion_prior <a>     keep weakly constrained directions near the "
       "constant-velocity guess\n"
       "                        (weight a x the data's mean information; default 0 = "
@@ -280,6 +284,10 @@ main(int argc, char** argv)
       failWith("-frame_period must be in (0, 10) s");
     const cli::DeskewMode deskew_mode = cli::parseDeskew(argc, argv);
     double motion_prior = 0.0, rejection_threshold = 0.0;
+    int deskew_passes = 1;
+    cli::parseArgument(argc, argv, "-deskew_passes", deskew_passes);
+    if (deskew_passes < 1 || deskew_passes > 2)
+      failWith("-deskew_passes must be 1 or 2");
     cli::parseArgument(argc, argv, "-motion_prior", motion_prior);
     cli::parseArgument(argc, argv, "-rejection_threshold", rejection_threshold);
     if (!(motion_prior >= 0.0 && motion_prior <= 1e6))
@@ -326,6 +334,7 @@ main(int argc, char** argv)
     using pcl_wgicp::odometry::RegistrationMethod;
     pcl_wgicp::odometry::OdometryOptions options;
     options.deskew = deskew;
+    options.deskew_passes = deskew_passes;
     options.frame_period = frame_period;
     options.voxel_size = voxel;
     options.model = model;

@@ -295,3 +295,50 @@ TEST(Odometry, DeskewsByPerPointTimesWhenGiven)
       bad.addFrame(drive().scans[0], std::make_shared<std::vector<float>>(3, 0.f)),
       odometry::OdometryError);
 }
+
+TEST(Odometry, ASecondDeskewPassUsesTheFramesOwnMotion)
+{
+  // Raw sweeps of a drive that speeds up and turns. Deskewed, the odometry is as
+  // accurate as on the same drive's instantaneous scans; a second pass with each
+  // frame's own registered motion is at least as accurate as one with the previous
+  // frame's.
+  LidarSimulatorParameters p;
+  p.lidar.azimuth_step_deg = 0.4;
+  p.scene.dynamic_objects = false;
+  p.seed = 9;
+  PoseVector path;
+  double x = 0.0, yaw = 0.0;
+  for (int i = 0; i < 8; ++i) {
+    const double speed = 6.0 + 1.5 * i; // m/s, accelerating
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    T.topLeftCorner<3, 3>()
+        = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    T(0, 3) = x;
+    T(1, 3) = 0.02 * x * x;
+    path.push_back(T);
+    x += 0.1 * speed;
+    yaw += 0.004 * i;
+  }
+  auto meanRpe = [&](double sweep, bool deskew, int passes) {
+    LidarSimulatorParameters q = p;
+    q.sweep_period = sweep;
+    const LidarSimulator sim(path, q);
+    odometry::OdometryOptions o = options();
+    o.deskew = deskew;
+    o.deskew_passes = passes;
+    odometry::Odometry<pcl::PointXYZI> odo(o);
+    for (std::size_t i = 0; i < sim.size(); ++i)
+      odo.addFrame(sim.simulateFrame(i).cloud);
+    return summarizeErrors(
+               computeRelativePoseErrors(sim.getPoses(), odo.getPoses()).translation_m)
+        .mean;
+  };
+  const double instantaneous = meanRpe(0.0, false, 1);
+  const double one = meanRpe(0.1, true, 1), two = meanRpe(0.1, true, 2);
+  EXPECT_LT(one, 1.5 * instantaneous + 0.002) << instantaneous;
+  EXPECT_LE(two, one + 1e-4);
+  EXPECT_LT(two, 0.01) << "m";
+  odometry::OdometryOptions bad = options();
+  bad.deskew_passes = 3;
+  EXPECT_THROW(odometry::Odometry<pcl::PointXYZI>{ bad }, odometry::OdometryError);
+}

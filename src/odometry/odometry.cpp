@@ -71,14 +71,15 @@ checkOptions(const OdometryOptions& o)
       || !(o.motion_prior >= 0.0 && std::isfinite(o.motion_prior)) || o.threads < 0
       || o.local_map_keyframes < 0 || !(o.keyframe_distance >= 0.0)
       || !(o.keyframe_angle_deg >= 0.0) || !(o.frame_period > 0.0)
-      || !(o.sweep.period > 0.0))
+      || o.deskew_passes < 1 || o.deskew_passes > 2 || !(o.sweep.period > 0.0))
     throw OdometryError(
         "OdometryOptions: voxel_size >= 0, covariance_neighbours >= 3, "
         "soft_correspondences >= 1, soft_scale > 0, "
         "max_correspondence_distance > 0, rejection_ratio and rejection_threshold "
         "in [0, 1), a finite motion_prior >= 0, "
         "threads >= 0, local_map_keyframes >= 0, keyframe_distance >= 0, "
-        "keyframe_angle_deg >= 0 and sweep and frame periods > 0 are required");
+        "keyframe_angle_deg >= 0, sweep and frame periods > 0 and deskew_passes 1 or 2 "
+        "are required");
   if (o.method == RegistrationMethod::PCL_GICP && o.motion_prior > 0.0)
     throw OdometryError(
         "OdometryOptions: pcl::GeneralizedIterativeClosestPoint has no motion prior");
@@ -201,11 +202,28 @@ Odometry<PointT, Scalar>::addFrame(const typename Cloud::ConstPtr& scan,
                         + std::to_string(times->size()) + " point times for "
                         + std::to_string(scan->size()) + " points");
   StageTimes ms;
-  const Frame frame = prepare(scan, times.get(), ms);
+  Frame frame = prepare(scan, times.get(), ms);
   const bool learning_motion = options_.deskew && !impl_->motion_known;
   if (learning_motion)
     impl_->first_raw.push_back({ scan, times });
-  const FrameRecord& record = track(frame, impl_->velocity, ms);
+  Eigen::Matrix4d guess = impl_->velocity;
+  if (options_.deskew && impl_->motion_known && options_.deskew_passes > 1
+      && !records_.empty()) {
+    // Pass 1 registered only to learn this frame's own motion; pass 2 deskews with it
+    // and registers from there.
+    FrameRecord first_pass;
+    align(frame, guess, first_pass);
+    if (first_pass.converged) {
+      StageTimes again;
+      frame = prepare(scan, times.get(), again, &first_pass.relative);
+      ms.deskew += again.deskew;
+      ms.downsample += again.downsample;
+      ms.network += again.network;
+      ms.registration += first_pass.ms.registration;
+      guess = first_pass.relative;
+    }
+  }
+  const FrameRecord& record = track(frame, guess, ms);
   if (!learning_motion || records_.size() < 2)
     return record;
   // Frames 0 and 1 were registered raw, which gave the first motion estimate. Register
@@ -243,7 +261,8 @@ template <typename PointT, typename Scalar>
 typename Odometry<PointT, Scalar>::Frame
 Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan,
                                   const std::vector<float>* times,
-                                  StageTimes& ms)
+                                  StageTimes& ms,
+                                  const Eigen::Matrix4d* motion_override)
 {
   if (!scan)
     throw OdometryError("frame " + std::to_string(records_.size()) + ": no cloud");
@@ -252,8 +271,9 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan,
   auto t = Clock::now();
   typename Cloud::ConstPtr input = scan;
   if (options_.deskew && impl_->motion_known) {
-    const core::SweepMotion motion(
-        impl_->velocity, options_.frame_period, options_.sweep);
+    const core::SweepMotion motion(motion_override ? *motion_override : impl_->velocity,
+                                   options_.frame_period,
+                                   options_.sweep);
     typename Cloud::Ptr deskewed(new Cloud(*scan));
     if (times)
       for (std::size_t i = 0; i < deskewed->size(); ++i) {
@@ -319,56 +339,7 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
   record.ms = ms;
   const bool to_map = options_.local_map_keyframes > 0;
   if (!records_.empty()) {
-    // Stage 4: the guess. Stage 5: register to the previous frame, or to the local map
-    // (in frame 0's coordinates: the registration starts from the predicted pose).
-    record.guess = guess;
-    const Eigen::Matrix4d start
-        = to_map ? Eigen::Matrix4d(records_.back().pose * guess) : guess;
-    const auto t = Clock::now();
-    Cloud aligned;
-    Eigen::Matrix4d T;
-    if (impl_->pcl_gicp) {
-      auto& reg = *impl_->pcl_gicp;
-      reg.setInputSource(frame.cloud);
-      if (!to_map) // scan-to-map: the local map was set when it was built
-        reg.setInputTarget(impl_->target.cloud);
-      reg.align(aligned, start.cast<float>());
-      record.converged = reg.hasConverged();
-      record.iterations = reg.iterations();
-      T = reg.getFinalTransformation().template cast<double>();
-    } else {
-      auto& reg = impl_->wgicp;
-      reg.setInputSource(frame.cloud);
-      if (frame.covariances)
-        reg.setSourceCovariances(frame.covariances);
-      if (frame.weights)
-        reg.setSourceWeights(*frame.weights);
-      // The target (previous frame, its tree, covariances and weights) is already in
-      // place.
-      reg.align(aligned, start.template cast<Scalar>());
-      record.converged = reg.hasConverged();
-      record.iterations = reg.iterations();
-      T = reg.getFinalTransformation().template cast<double>();
-      record.hessian = reg.getFinalHessian();
-    }
-    record.ms.registration = msSince(t);
-    if (!T.allFinite() || !record.hessian.allFinite()) { // never a NaN pose
-      T = start;
-      record.hessian.setZero();
-      record.converged = false;
-    }
-    const Eigen::Matrix4d& previous = records_.back().pose;
-    if (to_map) {
-      record.pose = T;
-      record.relative = previous.inverse() * T;
-    } else {
-      record.relative = T;
-      record.pose = previous * T;
-      // Left perturbation of T_{i-1}_i -> of T_0_i: xi_0 = Ad(T_0_{i-1}) xi, so
-      // H_0 = Ad^-T H Ad^-1.
-      const core::Matrix6d ad_inv = core::adjointSE3(previous).inverse();
-      record.hessian = ad_inv.transpose() * record.hessian * ad_inv;
-    }
+    align(frame, guess, record);
     impl_->velocity = record.relative; // the constant-velocity guess of the next frame
   }
   impl_->last = frame;
@@ -383,6 +354,65 @@ Odometry<PointT, Scalar>::track(const Frame& frame,
     keepAsTarget(frame);
   records_.push_back(record);
   return records_.back();
+}
+
+template <typename PointT, typename Scalar>
+void
+Odometry<PointT, Scalar>::align(const Frame& frame,
+                                const Eigen::Matrix4d& guess,
+                                FrameRecord& record)
+{
+  const bool to_map = options_.local_map_keyframes > 0;
+  // Stage 4: the guess. Stage 5: register to the previous frame, or to the local map
+  // (in frame 0's coordinates: the registration starts from the predicted pose).
+  record.guess = guess;
+  const Eigen::Matrix4d start
+      = to_map ? Eigen::Matrix4d(records_.back().pose * guess) : guess;
+  const auto t = Clock::now();
+  Cloud aligned;
+  Eigen::Matrix4d T;
+  if (impl_->pcl_gicp) {
+    auto& reg = *impl_->pcl_gicp;
+    reg.setInputSource(frame.cloud);
+    if (!to_map) // scan-to-map: the local map was set when it was built
+      reg.setInputTarget(impl_->target.cloud);
+    reg.align(aligned, start.cast<float>());
+    record.converged = reg.hasConverged();
+    record.iterations = reg.iterations();
+    T = reg.getFinalTransformation().template cast<double>();
+  } else {
+    auto& reg = impl_->wgicp;
+    reg.setInputSource(frame.cloud);
+    if (frame.covariances)
+      reg.setSourceCovariances(frame.covariances);
+    if (frame.weights)
+      reg.setSourceWeights(*frame.weights);
+    // The target (previous frame, its tree, covariances and weights) is already in
+    // place.
+    reg.align(aligned, start.template cast<Scalar>());
+    record.converged = reg.hasConverged();
+    record.iterations = reg.iterations();
+    T = reg.getFinalTransformation().template cast<double>();
+    record.hessian = reg.getFinalHessian();
+  }
+  record.ms.registration += msSince(t);
+  if (!T.allFinite() || !record.hessian.allFinite()) { // never a NaN pose
+    T = start;
+    record.hessian.setZero();
+    record.converged = false;
+  }
+  const Eigen::Matrix4d& previous = records_.back().pose;
+  if (to_map) {
+    record.pose = T;
+    record.relative = previous.inverse() * T;
+  } else {
+    record.relative = T;
+    record.pose = previous * T;
+    // Left perturbation of T_{i-1}_i -> of T_0_i: xi_0 = Ad(T_0_{i-1}) xi, so
+    // H_0 = Ad^-T H Ad^-1.
+    const core::Matrix6d ad_inv = core::adjointSE3(previous).inverse();
+    record.hessian = ad_inv.transpose() * record.hessian * ad_inv;
+  }
 }
 
 template <typename PointT, typename Scalar>

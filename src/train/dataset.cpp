@@ -84,13 +84,14 @@ loadRealSequenceDeskewed(const std::string& folder,
                          std::size_t last,
                          double voxel,
                          double frame_period,
-                         int threads)
+                         int threads,
+                         bool own_motion)
 {
   if (!(frame_period > 0.0))
     throw SequenceError("loadRealSequenceDeskewed: the frame period must be > 0");
   const LidarSequence sequence(folder);
   Sequence out = loadRealSequence(folder, poses_path, first, last, voxel);
-  out.name += " deskewed";
+  out.name += own_motion ? " deskewed (own motion)" : " deskewed";
   last = first + out.clouds.size();
   std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> raw;
   odometry::OdometryOptions options;
@@ -105,9 +106,11 @@ loadRealSequenceDeskewed(const std::string& folder,
   }
   const std::vector<odometry::FrameRecord>& records = plain.getRecords();
   for (std::size_t k = 0; k < raw.size(); ++k) {
-    const Eigen::Matrix4d motion = raw.size() < 2 ? Eigen::Matrix4d::Identity()
-                                   : k < 2        ? records[1].relative
-                                                  : records[k - 1].relative;
+    const std::size_t source = own_motion ? std::max<std::size_t>(k, 1)
+                               : k < 2    ? 1
+                                          : k - 1;
+    const Eigen::Matrix4d motion
+        = raw.size() < 2 ? Eigen::Matrix4d::Identity() : records[source].relative;
     const core::SweepMotion sweep(motion, frame_period);
     pcl::PointCloud<pcl::PointXYZI> deskewed = *raw[k];
     for (pcl::PointXYZI& p : deskewed)

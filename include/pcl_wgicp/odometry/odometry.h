@@ -106,6 +106,12 @@ struct OdometryOptions {
    * with sweep_period > 0; looksLikeSpinningSweep tells a raw revolution). Default
    * false. */
   bool deskew = false;
+  /** \brief Deskewing passes per frame, 1 or 2. With 2, a frame deskewed with the
+   * constant-velocity motion is registered, deskewed again with the motion just
+   * registered for it, and registered once more (the motion during the sweep is then
+   * the frame's own, as KISS-ICP and CT-ICP refine it; about twice the registration
+   * time). Default 1. */
+  int deskew_passes = 1;
   /** \brief The lidar's timing for deskewing (default: KITTI's HDL-64E, 0.1 s,
    * clockwise from the back, reference when facing forward). */
   core::SweepModel sweep;
@@ -222,7 +228,11 @@ private:
   /** Stages 2-3: downsample, estimate weights. */
   Frame prepare(const typename Cloud::ConstPtr& scan,
                 const std::vector<float>* times,
-                StageTimes& ms);
+                StageTimes& ms,
+                const Eigen::Matrix4d* motion = nullptr);
+  /** The registration of stage 5 alone (nothing kept): fills the record's guess,
+   * relative and pose, convergence, iterations and Hessian. */
+  void align(const Frame& frame, const Eigen::Matrix4d& guess, FrameRecord& record);
 
   /** Stages 4-6 with the given guess. */
   const FrameRecord&

@@ -79,14 +79,17 @@ Sequence loadRealSequence(const std::string& folder,
  * the pipeline deskews: frame i >= 2 with the relative pose registered for frame
  * i - 1, frames 0 and 1 with frame 1's. The reference poses are not used for it.
  * \param[in] frame_period seconds between consecutive frames of the folder, > 0
- * \param[in] threads threads of that odometry (0 = all) */
+ * \param[in] threads threads of that odometry (0 = all)
+ * \param[in] own_motion deskew frame i with the motion registered for frame i itself
+ * instead (what a second deskew-and-register pass would use; not causal) */
 Sequence loadRealSequenceDeskewed(const std::string& folder,
                                   const std::string& poses_path,
                                   std::size_t first,
                                   std::size_t last,
                                   double voxel,
                                   double frame_period,
-                                  int threads = 0);
+                                  int threads = 0,
+                                  bool own_motion = false);
 
 /** \brief An ego path for the simulator: frames [start, start + frames) of a KITTI
  * camera-frame trajectory converted to lidar poses with KITTI 00's calibration, or,
