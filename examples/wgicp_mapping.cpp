@@ -82,6 +82,8 @@ printHelp(const char* program)
       "raw sweep; -no_deskew = off\n"
       "  -frame_period <s>      seconds between frames, for deskewing (default: from "
       "times.txt, else 0.1)\n"
+      "  -deskew_passes <n>     1, or 2: deskew again with each frame's own registered "
+      "motion (default 1)\n"
       "  -no_loops              no loop closure\n"
       "  -loop_distance <d>     Scan Context distance of loop candidates (default "
       "0.3)\n"
@@ -311,6 +313,9 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-threads", threads);
     double frame_period = 0.0;
     cli::parseArgument(argc, argv, "-frame_period", frame_period);
+    cli::parseArgument(argc, argv, "-deskew_passes", o.deskew_passes);
+    if (o.deskew_passes < 1 || o.deskew_passes > 2)
+      failWith("-deskew_passes must be 1 or 2");
     const cli::DeskewMode deskew_mode = cli::parseDeskew(argc, argv);
     if (!(map_voxel > 0.0))
       failWith("-map_voxel must be > 0");

@@ -13,6 +13,7 @@
 #   docs/results/kd1_raw/      the real test frames not deskewed (what deskewing gives)
 #   docs/results/traffic/      simulated dense traffic with exact poses (scripts/traffic.sh)
 #   docs/results/accuracy_time/  error against frame time (scripts/accuracy_time.sh)
+#   docs/results/rings/        the ground rings' pull towards zero motion (scripts/rings.py)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${PCL_WGICP_DATA_DIR:-../shared/data}
@@ -29,4 +30,5 @@ done
 "$E" "${common[@]}" -out docs/results/kd1_raw -kd 1 -deskew off
 bash scripts/traffic.sh "$DATA"
 bash scripts/accuracy_time.sh "$DATA"
+/usr/bin/python3 scripts/rings.py "$DATA" docs/results/rings
 /usr/bin/python3 scripts/fill_results.py docs/RESULTS.md
