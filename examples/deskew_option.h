@@ -1,8 +1,7 @@
 // The programs' deskewing flag (wgicp_odometry, wgicp_mapping):
-//   -deskew auto   (default) deskew when the sequence's first frame has a per-point
-//   time
-//                  field (t, time, timestamp) or is a raw revolution of a spinning
-//                  lidar (odometry::looksLikeSpinningSweep); with a time field the
+//   -deskew auto   (default) deskew when the first frame has a per-point time field
+//                  (t, time, timestamp) or is a raw revolution of a spinning lidar
+//                  (odometry::looksLikeSpinningSweep); with a time field the
 //                  points' times come from it, else from their azimuths
 //   -deskew on     always; `-deskew` alone means on
 //   -deskew off    never; so does -no_deskew
