@@ -143,7 +143,8 @@ struct Method {
   }
 };
 
-/** The fraction of a frame's points a method drops. */
+/** The fraction of a frame's points a method drops (the registration's count,
+ * core::rejectionCount). */
 double
 droppedFraction(const Method& m, const std::vector<float>& learned)
 {
@@ -154,9 +155,10 @@ droppedFraction(const Method& m, const std::vector<float>& learned)
   std::size_t below = 0;
   for (const float w : learned)
     below += w < m.threshold ? 1 : 0;
-  return std::min(pcl_wgicp::core::kMaxAdaptiveRejection,
-                  static_cast<double>(below)
-                      / static_cast<double>(std::max<std::size_t>(learned.size(), 1)));
+  const std::size_t n = std::max<std::size_t>(learned.size(), 1);
+  return static_cast<double>(pcl_wgicp::core::rejectionCount(
+             n, below, 0.0, pcl_wgicp::core::kMaxAdaptiveRejection))
+         / static_cast<double>(n);
 }
 
 /** Weights of a frame for a method; empty = none (plain). */
@@ -512,10 +514,13 @@ main(int argc, char** argv)
             const bool learned = m.kind == "learned" || m.kind == "learned_rank"
                                  || m.kind == "adaptive";
             const double dropped = droppedFraction(m, frames[i].learned);
+            // pcl::GICP computes its own neighbourhoods, inside its alignment time.
+            const double ms_neighbourhoods
+                = m.kind == "pcl" ? 0.0 : frames[i].ms_neighbourhoods;
             s.dropped += dropped;
             s.rpe_t.push_back(r.rpe_t);
             s.rpe_r.push_back(r.rpe_r);
-            s.ms_neighbourhoods += m.kind == "pcl" ? 0.0 : frames[i].ms_neighbourhoods;
+            s.ms_neighbourhoods += ms_neighbourhoods;
             s.ms_network += learned ? frames[i].ms_network : 0.0;
             s.ms_align += r.ms_align;
             ++s.frames;
@@ -523,8 +528,7 @@ main(int argc, char** argv)
             per_frame << '"' << dataset.first << "\",\"" << seq.name << "\",\""
                       << m.label() << "\"," << m.kind << ',' << m.ratio << ',' << m.seed
                       << ',' << m.kd << ',' << i << ',' << (r.converged ? 1 : 0) << ','
-                      << r.rpe_t << ',' << r.rpe_r << ','
-                      << (m.kind == "pcl" ? 0.0 : frames[i].ms_neighbourhoods) << ','
+                      << r.rpe_t << ',' << r.rpe_r << ',' << ms_neighbourhoods << ','
                       << (learned ? frames[i].ms_network : 0.0) << ',' << r.ms_align
                       << ',' << frames[i].cloud->size() << ',' << dropped << '\n';
           }

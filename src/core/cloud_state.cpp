@@ -118,6 +118,15 @@ CloudState::searchTree() const
   return active_tree && active_tree_key == active ? *active_tree : *tree;
 }
 
+std::size_t
+rejectionCount(std::size_t n, std::size_t below, double ratio, double max_fraction)
+{
+  const double count = static_cast<double>(n);
+  const std::size_t fixed = static_cast<std::size_t>(std::floor(ratio * count));
+  const std::size_t cap = static_cast<std::size_t>(std::floor(max_fraction * count));
+  return std::max(fixed, std::min(below, cap));
+}
+
 std::vector<int>
 rejectLowest(const std::vector<int>& candidates,
              const std::vector<double>& weights,
@@ -125,15 +134,12 @@ rejectLowest(const std::vector<int>& candidates,
              double threshold,
              double max_fraction)
 {
-  const double n = static_cast<double>(candidates.size());
-  std::size_t drop = static_cast<std::size_t>(std::floor(ratio * n));
-  if (threshold > 0.0) {
-    std::size_t below = 0;
+  std::size_t below = 0;
+  if (threshold > 0.0)
     for (const int i : candidates)
       below += weights[i] < threshold ? 1 : 0;
-    below = std::min(below, static_cast<std::size_t>(std::floor(max_fraction * n)));
-    drop = std::max(drop, below);
-  }
+  const std::size_t drop
+      = rejectionCount(candidates.size(), below, ratio, max_fraction);
   if (drop == 0)
     return candidates;
   std::vector<int> order(candidates.size());

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <string>
 
 namespace pcl_wgicp
@@ -50,12 +51,18 @@ downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel)
   return common::voxelDownsample<pcl::PointXYZ>(finite, voxel);
 }
 
-Sequence
-loadRealSequence(const std::string& folder,
+namespace
+{
+
+/** Frames [first, last) of a real sequence folder, in order: use(raw scan, pose in
+ * frame first's coordinates). Returns the sequence's name. */
+std::string
+forEachRealFrame(const std::string& folder,
                  const std::string& poses_path,
                  std::size_t first,
                  std::size_t last,
-                 double voxel)
+                 const std::function<void(pcl::PointCloud<pcl::PointXYZI>::Ptr,
+                                          const Eigen::Matrix4d&)>& use)
 {
   const LidarSequence sequence(folder);
   const PoseVector poses = loadKittiPoses(poses_path);
@@ -66,14 +73,32 @@ loadRealSequence(const std::string& folder,
   if (first >= last)
     throw SequenceError(folder + ": the frame range [" + std::to_string(first) + ", "
                         + std::to_string(last) + ") is empty");
-  Sequence out;
-  out.name = "real[" + std::to_string(first) + "," + std::to_string(last) + ")";
-  out.exact_poses = false;
   const Eigen::Matrix4d origin_inverse = poses[first].inverse();
-  for (std::size_t i = first; i < last; ++i) {
-    out.clouds.push_back(downsample(*sequence.load(i), voxel));
-    out.poses.push_back(origin_inverse * poses[i]);
-  }
+  for (std::size_t i = first; i < last; ++i)
+    use(sequence.load(i), origin_inverse * poses[i]);
+  return "real[" + std::to_string(first) + "," + std::to_string(last) + ")";
+}
+
+} // namespace
+
+Sequence
+loadRealSequence(const std::string& folder,
+                 const std::string& poses_path,
+                 std::size_t first,
+                 std::size_t last,
+                 double voxel)
+{
+  Sequence out;
+  out.exact_poses = false;
+  out.name = forEachRealFrame(
+      folder,
+      poses_path,
+      first,
+      last,
+      [&](pcl::PointCloud<pcl::PointXYZI>::Ptr raw, const Eigen::Matrix4d& pose) {
+        out.clouds.push_back(downsample(*raw, voxel));
+        out.poses.push_back(pose);
+      });
   return out;
 }
 
@@ -89,21 +114,27 @@ loadRealSequenceDeskewed(const std::string& folder,
 {
   if (!(frame_period > 0.0))
     throw SequenceError("loadRealSequenceDeskewed: the frame period must be > 0");
-  const LidarSequence sequence(folder);
-  Sequence out = loadRealSequence(folder, poses_path, first, last, voxel);
-  out.name += own_motion ? " deskewed (own motion)" : " deskewed";
-  last = first + out.clouds.size();
-  std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> raw;
   odometry::OdometryOptions options;
   options.voxel_size = voxel;
   options.deskew = true;
   options.frame_period = frame_period;
   options.threads = threads;
   odometry::Odometry<pcl::PointXYZI> plain(options);
-  for (std::size_t i = first; i < last; ++i) {
-    raw.push_back(sequence.load(i));
-    plain.addFrame(raw.back());
-  }
+  // The raw scans are read once: kept for the deskewing after plain odometry's pass.
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> raw;
+  Sequence out;
+  out.exact_poses = false;
+  out.name = forEachRealFrame(
+      folder,
+      poses_path,
+      first,
+      last,
+      [&](pcl::PointCloud<pcl::PointXYZI>::Ptr scan, const Eigen::Matrix4d& pose) {
+        plain.addFrame(scan);
+        raw.push_back(std::move(scan));
+        out.poses.push_back(pose);
+      });
+  out.name += own_motion ? " deskewed (own motion)" : " deskewed";
   const std::vector<odometry::FrameRecord>& records = plain.getRecords();
   for (std::size_t k = 0; k < raw.size(); ++k) {
     const std::size_t source = own_motion ? std::max<std::size_t>(k, 1)
@@ -115,7 +146,7 @@ loadRealSequenceDeskewed(const std::string& folder,
     pcl::PointCloud<pcl::PointXYZI> deskewed = *raw[k];
     for (pcl::PointXYZI& p : deskewed)
       sweep.apply(p.x, p.y, p.z);
-    out.clouds[k] = downsample(deskewed, voxel);
+    out.clouds.push_back(downsample(deskewed, voxel));
   }
   return out;
 }

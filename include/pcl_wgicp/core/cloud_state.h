@@ -88,6 +88,11 @@ struct CloudState {
   const KdTree& searchTree() const;
 };
 
+/** \brief How many of n candidates rejectLowest drops when `below` of them are weighted
+ * below the threshold: max(floor(ratio * n), min(below, floor(max_fraction * n))). */
+std::size_t
+rejectionCount(std::size_t n, std::size_t below, double ratio, double max_fraction);
+
 /** \brief Drop the lowest-weighted candidates (ties: lower index first): floor(ratio
  * * n) of them, or the candidates weighted below threshold when there are more of
  * those (at most floor(max_fraction * n)); the kept indices stay in their original
