@@ -7,6 +7,8 @@ option(PCL_WGICP_BUILD_EXAMPLES "Build the example programs" ON)
 option(PCL_WGICP_BUILD_BENCHMARKS "Build the Google Benchmark suites" OFF)
 option(PCL_WGICP_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
+option(PCL_WGICP_UNITY_BUILD "Compile the library's files in batches (a faster clean build)" ON)
+option(PCL_WGICP_UNITY_TESTS "Compile the tests in batches into one executable (else one per file)" ON)
 option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 # ThreadSanitizer cannot see the synchronisation inside Debian's (uninstrumented) oneTBB, but it
 # can see OpenMP's through libarcher: the sanitizer script's TSan build runs the same loops on
@@ -66,6 +68,17 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
 
 file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
+# Unity build: the library's files are compiled in batches, so PCL's and Eigen's headers are
+# parsed, and their templates instantiated, once per batch instead of once per file. The
+# explicit-instantiation units stay alone: each defines PCL_WGICP_COMPILING_INSTANTIATIONS
+# before its first include to get the template bodies.
+if(PCL_WGICP_UNITY_BUILD)
+  set_target_properties(pcl_wgicp PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+  file(GLOB PCL_WGICP_INSTANTIATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/wgicp_*.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/src/point_weight_estimation.cpp)
+  set_source_files_properties(${PCL_WGICP_INSTANTIATION_SOURCES} PROPERTIES
+                              SKIP_UNITY_BUILD_INCLUSION ON)
+endif()
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
 target_include_directories(pcl_wgicp PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -17,7 +17,8 @@ if [[ "${PCL_WGICP_SANITIZE_DATA:-0}" == 1 ]]; then data_dir="$(pwd)/../shared/d
 common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
         -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
         "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
-        -DPCL_WGICP_BUILD_EXAMPLES=OFF -DPCL_WGICP_BUILD_BENCHMARKS=OFF -DPCL_WGICP_WERROR=ON)
+        -DPCL_WGICP_BUILD_EXAMPLES=OFF -DPCL_WGICP_BUILD_BENCHMARKS=OFF -DPCL_WGICP_WERROR=ON
+        -DPCL_WGICP_UNITY_TESTS=OFF)
 asan_tests=(test_sequence_io test_model_io test_model_path test_fuzz_regressions
             test_wgicp_bad_input test_wgicp_core test_point_weight_estimation
             test_weight_network test_point_features test_degenerate_scenes)

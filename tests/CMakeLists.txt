@@ -10,15 +10,27 @@ target_link_libraries(pcl_wgicp_test_support PUBLIC pcl_wgicp PRIVATE pcl_wgicp_
 target_include_directories(pcl_wgicp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-# Every tests/test_<unit>.cpp is one gtest executable.
 file(GLOB PCL_WGICP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-foreach(source ${PCL_WGICP_TEST_SOURCES})
-  get_filename_component(name ${source} NAME_WE)
-  add_executable(${name} ${source})
+
+function(pcl_wgicp_add_test name)
+  add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_test_support pcl_wgicp_warnings
                         GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE PCL_WGICP_DATA_DIR="${PCL_WGICP_DATA_DIR}")
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 600)
-endforeach()
+endfunction()
+
+if(PCL_WGICP_UNITY_TESTS)
+  # One executable, compiled in batches of test files: each test file keeps its helpers in
+  # a namespace of its own, so the files of a batch do not see each other's.
+  pcl_wgicp_add_test(pcl_wgicp_tests ${PCL_WGICP_TEST_SOURCES})
+  set_target_properties(pcl_wgicp_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+else()
+  # Every tests/test_<unit>.cpp is one gtest executable.
+  foreach(source ${PCL_WGICP_TEST_SOURCES})
+    get_filename_component(name ${source} NAME_WE)
+    pcl_wgicp_add_test(${name} ${source})
+  endforeach()
+endif()

@@ -18,6 +18,10 @@
 #include <thread>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_common
+{
+
 using namespace pcl_wgicp;
 
 TEST(Common, ThreadCountKeepsPositiveRequests)
@@ -182,3 +186,5 @@ TEST(Common, ConsoleLevelIsRestoredOnEveryExit)
   }
   EXPECT_EQ(pcl::console::getVerbosityLevel(), before);
 }
+
+} // namespace test_common

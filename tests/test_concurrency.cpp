@@ -17,6 +17,10 @@
 #include <thread>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_concurrency
+{
+
 namespace
 {
 
@@ -166,3 +170,5 @@ TEST(Concurrency, WeightEstimatorsInThreadsMatchSequentialBitForBit)
 }
 
 } // namespace
+
+} // namespace test_concurrency

@@ -13,6 +13,10 @@
 
 #include <random>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_degenerate_scenes
+{
+
 namespace
 {
 
@@ -292,3 +296,5 @@ TEST(DegenerateScenes, FarFromOriginFloatTransform)
 }
 
 } // namespace
+
+} // namespace test_degenerate_scenes

@@ -12,6 +12,10 @@
 #include <stdexcept>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_deskew
+{
+
 using pcl_wgicp::core::SweepModel;
 using pcl_wgicp::core::SweepMotion;
 using pcl_wgicp::core::sweepTime;
@@ -160,3 +164,5 @@ TEST(Deskew, ATimeFieldDeskewsAsTheAzimuthDoes)
   EXPECT_NEAR(x, expected.x(), 1e-4);
   EXPECT_NEAR(y, expected.y(), 1e-4);
 }
+
+} // namespace test_deskew

@@ -12,6 +12,10 @@
 #include <sstream>
 #include <string>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_example_training
+{
+
 using pcl_wgicp_test::isOneLine;
 using pcl_wgicp_test::lastLine;
 using pcl_wgicp_test::ProgramRun;
@@ -134,3 +138,5 @@ TEST(ExampleTraining, TinyTrainThenEvaluate)
   // 3 drives x 2 pairs x 18 methods, and a header.
   EXPECT_EQ(readLines(dir / "r/per_frame.csv").size(), 109u);
 }
+
+} // namespace test_example_training

@@ -25,6 +25,10 @@
 #include <string>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_example_weights
+{
+
 namespace fs = std::filesystem;
 
 namespace
@@ -248,3 +252,5 @@ TEST(ExampleWeights, CorruptInputIsOneLineError)
     EXPECT_FALSE(fs::exists(dir / "w.pcd")) << name;
   }
 }
+
+} // namespace test_example_weights

@@ -19,6 +19,10 @@
 #include <string>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_examples
+{
+
 namespace fs = std::filesystem;
 
 namespace
@@ -158,3 +162,5 @@ TEST(Examples, AlignRealOutdoorPair)
   EXPECT_LT(degrees, 0.35);
   EXPECT_EQ(pcl_wgicp::loadPcd(dir / "aligned.pcd")->size(), 69792u);
 }
+
+} // namespace test_examples

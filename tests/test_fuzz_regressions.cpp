@@ -20,6 +20,10 @@
 #include <string>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_fuzz_regressions
+{
+
 namespace fs = std::filesystem;
 
 namespace
@@ -327,3 +331,5 @@ TEST(FuzzRegressions, ModelValuesMustFitFloat)
 }
 
 } // namespace
+
+} // namespace test_fuzz_regressions

@@ -17,6 +17,10 @@
 #include <random>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_implicit_gradient
+{
+
 using namespace pcl_wgicp::core;
 
 namespace
@@ -718,3 +722,5 @@ TEST(TrainingLosses, SigmoidRejectionGradient)
   EXPECT_TRUE((flat.weights.array() == 0.5).all());
   EXPECT_TRUE(sigmoidRejectionBackward(flat, Eigen::VectorXd::Ones(10)).allFinite());
 }
+
+} // namespace test_implicit_gradient

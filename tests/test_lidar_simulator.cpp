@@ -21,6 +21,10 @@
 #include <filesystem>
 #include <fstream>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_lidar_simulator
+{
+
 namespace fs = std::filesystem;
 using pcl_wgicp::LidarSimulator;
 using pcl_wgicp::LidarSimulatorParameters;
@@ -377,3 +381,5 @@ TEST(LidarSimulator, ReRegistrationFromTheTruePoseStaysPut)
                 * 180.0 / M_PI,
             0.1);
 }
+
+} // namespace test_lidar_simulator

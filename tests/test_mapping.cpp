@@ -27,6 +27,10 @@
 #include <tuple>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_mapping
+{
+
 using namespace pcl_wgicp;
 using CloudI = pcl::PointCloud<pcl::PointXYZI>;
 
@@ -445,3 +449,5 @@ TEST(Examples, MappingOnASimulatedLoop)
   EXPECT_EQ(std::count(missing.output.begin(), missing.output.end(), '\n'), 1)
       << missing.output;
 }
+
+} // namespace test_mapping

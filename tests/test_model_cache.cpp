@@ -12,6 +12,10 @@
 #include <fstream>
 #include <thread>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_model_cache
+{
+
 using namespace pcl_wgicp::core;
 namespace fs = std::filesystem;
 
@@ -163,3 +167,5 @@ TEST_F(ModelCache, MissingFileIsAnError)
   EXPECT_THROW(loadModelCached((dir_ / "absent.wgnn").string()), ModelError);
   EXPECT_EQ(modelCacheSize(), 0u);
 }
+
+} // namespace test_model_cache

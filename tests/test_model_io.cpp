@@ -11,6 +11,10 @@
 #include <fstream>
 #include <limits>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_model_io
+{
+
 using namespace pcl_wgicp::core;
 
 namespace
@@ -364,3 +368,5 @@ TEST(ModelIO, LayoutMatchesDocsModelFormat)
               { "declares a 103302-byte payload but only 51617 bytes follow it" },
               51649);
 }
+
+} // namespace test_model_io

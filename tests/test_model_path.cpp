@@ -10,6 +10,10 @@
 
 #include <unistd.h>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_model_path
+{
+
 namespace fs = std::filesystem;
 
 namespace
@@ -85,3 +89,5 @@ TEST(ModelPath, NotFoundNamesEveryPlace)
                pcl_wgicp::core::ModelError);
   ::unsetenv("PCL_WGICP_MODEL_DIR");
 }
+
+} // namespace test_model_path

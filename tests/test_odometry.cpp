@@ -15,6 +15,10 @@
 #include <memory>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_odometry
+{
+
 using namespace pcl_wgicp;
 using CloudI = pcl::PointCloud<pcl::PointXYZI>;
 
@@ -342,3 +346,5 @@ TEST(Odometry, ASecondDeskewPassUsesTheFramesOwnMotion)
   bad.deskew_passes = 3;
   EXPECT_THROW(odometry::Odometry<pcl::PointXYZI>{ bad }, odometry::OdometryError);
 }
+
+} // namespace test_odometry

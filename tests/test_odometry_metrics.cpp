@@ -11,6 +11,10 @@
 #include <random>
 #include <stdexcept>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_odometry_metrics
+{
+
 using pcl_wgicp::PoseVector;
 
 namespace
@@ -445,3 +449,5 @@ TEST(OdometryMetrics, PairedDifferenceWithItsBootstrapInterval)
                std::invalid_argument);
   EXPECT_THROW(pcl_wgicp::pairedDifference(base, base, 0), std::invalid_argument);
 }
+
+} // namespace test_odometry_metrics

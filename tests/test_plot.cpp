@@ -15,6 +15,10 @@
 #include <string>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_plot
+{
+
 namespace fs = std::filesystem;
 using namespace pcl_wgicp::io;
 
@@ -263,3 +267,5 @@ TEST(PlotColour, RampEndsAndPalette)
   EXPECT_NE(paletteColour(0).b, paletteColour(1).b);
   EXPECT_EQ(paletteColour(8).r, paletteColour(0).r); // cycles
 }
+
+} // namespace test_plot

@@ -6,6 +6,10 @@
 
 #include <random>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_point_features
+{
+
 using namespace pcl_wgicp::core;
 
 namespace
@@ -140,3 +144,5 @@ TEST(PointFeatures, IntensityIsAppendedAndFloatWorks)
   EXPECT_FLOAT_EQ(out[7], 1.0f);
   EXPECT_FLOAT_EQ(out[10], 0.42f);
 }
+
+} // namespace test_point_features

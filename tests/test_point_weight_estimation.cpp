@@ -17,6 +17,10 @@
 
 #include <unistd.h>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_point_weight_estimation
+{
+
 using pcl_wgicp::PointWeight;
 using pcl_wgicp::PointWeightEstimation;
 namespace core = pcl_wgicp::core;
@@ -429,3 +433,5 @@ TEST(PointWeightEstimation, ModelHandling)
   small.compute(out);
   EXPECT_TRUE(out.empty());
 }
+
+} // namespace test_point_weight_estimation

@@ -12,6 +12,10 @@
 #include <sstream>
 #include <string>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_pose_formats
+{
+
 namespace fs = std::filesystem;
 using namespace pcl_wgicp::io;
 
@@ -168,3 +172,5 @@ TEST(PoseFormats, SequenceTimestamps)
   EXPECT_DOUBLE_EQ(sequenceTimestamps(dir.string(), 6)[5], 0.5);
   fs::remove_all(dir);
 }
+
+} // namespace test_pose_formats

@@ -15,6 +15,10 @@
 #include <stdexcept>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_pose_graph
+{
+
 using pcl_wgicp::core::Matrix6d;
 using pcl_wgicp::core::Vector6d;
 using pcl_wgicp::mapping::PoseGraph;
@@ -481,3 +485,5 @@ TEST(PoseGraph, BadInputThrows)
   options.threads = 0;
   EXPECT_THROW(graph.optimize(options), std::invalid_argument);
 }
+
+} // namespace test_pose_graph

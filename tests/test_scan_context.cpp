@@ -12,6 +12,10 @@
 #include <stdexcept>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_scan_context
+{
+
 using pcl_wgicp::mapping::ScanContext;
 using pcl_wgicp::mapping::ScanContextDatabase;
 using pcl_wgicp::mapping::ScanContextParameters;
@@ -408,3 +412,5 @@ TEST(ScanContextDatabase, PreselectsByRingKey)
   ASSERT_EQ(both.size(), 1u);
   EXPECT_EQ(both[0].id, 0u);
 }
+
+} // namespace test_scan_context

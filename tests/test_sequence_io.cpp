@@ -19,6 +19,10 @@
 #include <string>
 #include <unistd.h>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_sequence_io
+{
+
 namespace fs = std::filesystem;
 using pcl_wgicp::SequenceError;
 
@@ -634,3 +638,5 @@ TEST(Sequence, RealRawDrivePcdFolder)
     some_intensity = some_intensity || p.intensity > 0.0f;
   EXPECT_TRUE(some_intensity);
 }
+
+} // namespace test_sequence_io

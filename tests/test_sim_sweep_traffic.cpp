@@ -16,6 +16,10 @@
 #include <string>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_sim_sweep_traffic
+{
+
 using pcl_wgicp::LidarSimulator;
 using pcl_wgicp::LidarSimulatorParameters;
 using pcl_wgicp::SimulatedFrame;
@@ -422,3 +426,5 @@ TEST(SimTraffic, InvalidTrafficThrows)
   params.scene.traffic_drift_period = 0.0;
   EXPECT_THROW(LidarSimulator(path, params), std::invalid_argument);
 }
+
+} // namespace test_sim_sweep_traffic

@@ -21,6 +21,10 @@
 #include <memory>
 #include <string>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_trainer
+{
+
 using namespace pcl_wgicp;
 
 namespace
@@ -367,3 +371,5 @@ TEST(DefaultModel, LoadsValidatesAndRuns)
   EXPECT_GT(mean, 0.2);
   EXPECT_LT(mean, 0.8);
 }
+
+} // namespace test_trainer

@@ -8,6 +8,10 @@
 #include <functional>
 #include <random>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_weight_network
+{
+
 using pcl_wgicp::core::AdamOptimizer;
 using pcl_wgicp::core::AdamOptions;
 using pcl_wgicp::core::NetworkArchitecture;
@@ -554,3 +558,5 @@ TEST(Adam, TrainsTheNetworkOnAToyTarget)
   }
   EXPECT_LT(last, 0.1 * first) << "first " << first << " last " << last;
 }
+
+} // namespace test_weight_network

@@ -11,6 +11,10 @@
 
 #include <gtest/gtest.h>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp
+{
+
 using namespace pcl_wgicp_test;
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -188,3 +192,5 @@ TEST(WGICP, ThreadCountDoesNotChangeTheResult)
   const Eigen::Matrix4d T2b = alignWgicp(p, Eigen::Matrix4d::Identity(), 2);
   EXPECT_EQ(T2, T2b);
 }
+
+} // namespace test_wgicp

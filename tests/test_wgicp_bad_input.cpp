@@ -10,6 +10,10 @@
 #include <functional>
 #include <limits>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_bad_input
+{
+
 using namespace pcl_wgicp_test;
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -180,3 +184,5 @@ TEST(WGICP, NoTargetGiven)
   testing::internal::GetCapturedStderr();
   EXPECT_FALSE(reg.hasConverged());
 }
+
+} // namespace test_wgicp_bad_input

@@ -9,6 +9,10 @@
 
 #include <gtest/gtest.h>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_cloud_state
+{
+
 using namespace pcl_wgicp_test;
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -157,3 +161,5 @@ TEST(WgicpCloudState, MismatchedTreeIsRefused)
   reg.align(out);
   EXPECT_FALSE(reg.hasConverged());
 }
+
+} // namespace test_wgicp_cloud_state

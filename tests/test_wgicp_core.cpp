@@ -14,6 +14,10 @@
 #include <random>
 #include <utility>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_core
+{
+
 using namespace pcl_wgicp::core;
 
 namespace
@@ -348,3 +352,5 @@ TEST(WGICPCore, CyclingCorrespondencesAreFrozenAndConverge)
     frozen_targets.push_back(pair.target);
   EXPECT_EQ(frozen_targets, factor.frozenNeighbours());
 }
+
+} // namespace test_wgicp_core

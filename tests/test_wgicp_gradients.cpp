@@ -13,6 +13,10 @@
 #include <random>
 #include <vector>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_gradients
+{
+
 namespace
 {
 
@@ -380,3 +384,5 @@ TEST(WGICP, GradientsWithFloatScalar)
   const Eigen::MatrixXd& J = reg.getPoseJacobianSourceWeights();
   EXPECT_LE((regf.getPoseJacobianSourceWeights() - J).norm(), 1e-4 * J.norm());
 }
+
+} // namespace test_wgicp_gradients

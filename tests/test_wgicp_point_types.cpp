@@ -12,6 +12,10 @@
 
 #include <type_traits>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_point_types
+{
+
 using namespace pcl_wgicp_test;
 
 namespace
@@ -155,3 +159,5 @@ TYPED_TEST(WgicpPointTypes, WeightFieldIsTheWeight)
   // The car moved: weighting it out changes the pose measurably.
   EXPECT_GT((T - other).cwiseAbs().maxCoeff(), 1e-4);
 }
+
+} // namespace test_wgicp_point_types

@@ -10,6 +10,10 @@
 
 #include <random>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_prior_rejection
+{
+
 namespace
 {
 
@@ -246,3 +250,5 @@ TEST(AdaptiveRejection, EachCloudDropsWhatItsWeightsCondemn)
 }
 
 } // namespace
+
+} // namespace test_wgicp_prior_rejection

@@ -20,6 +20,10 @@
 #include <cstdlib>
 #include <string>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_regression
+{
+
 using namespace pcl_wgicp_test;
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -223,3 +227,5 @@ TEST(WgicpRegression, KittiFramePairs)
     expectPose(name.c_str(), registerPair<double>(src, tgt, Case{}), expected[p]);
   }
 }
+
+} // namespace test_wgicp_regression

@@ -12,6 +12,10 @@
 
 #include <random>
 
+// This file's own namespace: the unity build compiles several test files together.
+namespace test_wgicp_weights
+{
+
 using namespace pcl_wgicp_test;
 using PointT = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<PointT>;
@@ -324,3 +328,5 @@ TEST(WGICP, SoftCorrespondencesAgreeWithHardOnTheOutdoorPair)
               0.0); // well constrained scene: positive definite
   }
 }
+
+} // namespace test_wgicp_weights

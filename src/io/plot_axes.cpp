@@ -12,7 +12,6 @@ namespace io
 namespace
 {
 
-const Colour kBlack{ 0.0, 0.0, 0.0 };
 const Colour kGrid{ 0.88, 0.88, 0.88 };
 const Colour kText{ 0.1, 0.1, 0.1 };
 

@@ -14,7 +14,6 @@ namespace io
 namespace
 {
 
-const Colour kBlack{ 0.0, 0.0, 0.0 };
 // Room on the right of the axes for the colour bar, its numbers and its label.
 constexpr double kBarMargin = 96.0, kBarGap = 16.0, kBarWidth = 18.0;
 

@@ -14,7 +14,6 @@ namespace io
 namespace
 {
 
-const Colour kBlack{ 0.0, 0.0, 0.0 };
 const Colour kWhite{ 1.0, 1.0, 1.0 };
 
 struct LegendEntry {

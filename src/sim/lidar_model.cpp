@@ -9,12 +9,6 @@ namespace pcl_wgicp
 namespace sim
 {
 
-namespace
-{
-
-constexpr double kDeg = core::degToRad(1.0); // radians per degree
-} // namespace
-
 std::vector<double>
 LidarModel::beamElevations() const
 {
@@ -25,17 +19,18 @@ LidarModel::beamElevations() const
     const int half = n / 2;
     for (int k = 0; k < half; ++k)
       elevations.push_back(
-          (max_elevation_deg + (-8.33 - max_elevation_deg) * k / (half - 1)) * kDeg);
+          (max_elevation_deg + (-8.33 - max_elevation_deg) * k / (half - 1))
+          * core::kRadiansPerDegree);
     for (int k = 0; k < half; ++k)
       elevations.push_back((-8.83 + (min_elevation_deg + 8.83) * k / (half - 1))
-                           * kDeg);
+                           * core::kRadiansPerDegree);
     return elevations;
   }
   for (int k = 0; k < n; ++k)
     elevations.push_back(
         (max_elevation_deg
          + (n > 1 ? (min_elevation_deg - max_elevation_deg) * k / (n - 1) : 0.0))
-        * kDeg);
+        * core::kRadiansPerDegree);
   return elevations;
 }
 

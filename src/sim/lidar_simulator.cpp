@@ -14,7 +14,6 @@ namespace sim
 namespace
 {
 
-constexpr double kDeg = core::degToRad(1.0); // radians per degree
 // The road continues this far before the first and after the last frame, metres.
 constexpr double kExtension = 150.0;
 } // namespace
@@ -83,7 +82,8 @@ LidarSimulator::LidarSimulator(const PoseVector& path,
   // slope_direction.
   const Eigen::Vector3d start(path[0](0, 3), path[0](1, 3), 0.0);
   const GroundPlane ground(parameters.scene.ground_slope,
-                           parameters.scene.slope_direction_deg * kDeg,
+                           parameters.scene.slope_direction_deg
+                               * core::kRadiansPerDegree,
                            start);
 
   // Ego poses: x, y and heading from the path, on the ground, with body roll and pitch.
@@ -96,7 +96,7 @@ LidarSimulator::LidarSimulator(const PoseVector& path,
     const double yaw = std::atan2(path[i](1, 0), path[i](0, 0));
     if (i > 0)
       travelled += (xy - Eigen::Vector2d(path[i - 1](0, 3), path[i - 1](1, 3))).norm();
-    const double amp = parameters.body_motion_deg * kDeg;
+    const double amp = parameters.body_motion_deg * core::kRadiansPerDegree;
     const double roll = amp * std::sin(2.0 * M_PI * travelled / 17.0);
     const double pitch = amp * std::sin(2.0 * M_PI * travelled / 23.0 + 1.0);
     Eigen::Matrix4d T = Eigen::Matrix4d::Identity();

@@ -10,11 +10,6 @@ namespace pcl_wgicp
 namespace sim
 {
 
-namespace
-{
-constexpr double kInf = std::numeric_limits<double>::infinity();
-} // namespace
-
 void
 Primitive::updateRadius()
 {
@@ -30,7 +25,7 @@ intersectBox(const Primitive& p,
 {
   const Eigen::Vector3d lo = p.rotation.transpose() * (o - p.center);
   const Eigen::Vector3d ld = p.rotation.transpose() * d;
-  double t_near = -kInf, t_far = kInf;
+  double t_near = -kNoHit, t_far = kNoHit;
   int axis = -1;
   for (int k = 0; k < 3; ++k) {
     if (std::abs(ld[k]) < 1e-12) {
@@ -72,7 +67,7 @@ intersectCylinder(const Primitive& p,
   const Eigen::Vector3d op = oc - oa * a, dp = d - da * a;
   const double r = p.half.x(), h = p.half.z();
   const double A = dp.squaredNorm(), B = 2.0 * op.dot(dp), C = op.squaredNorm() - r * r;
-  double best = kInf, cos_inc = 1.0;
+  double best = kNoHit, cos_inc = 1.0;
   if (A > 1e-12) {
     const double disc = B * B - 4.0 * A * C;
     if (disc >= 0.0) {

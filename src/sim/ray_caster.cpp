@@ -15,7 +15,6 @@ namespace sim
 
 namespace
 {
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kAzimuthBins = 720; // broad phase: 0.5° buckets
 // A moving object's shapes jump a little where its road frame turns at a vertex of the
 // centre line (lateral offset times the turn); the per-column preselection of moving
@@ -277,7 +276,7 @@ RayCaster::scan(const Eigen::Matrix4d& pose,
         hit.cos_incidence = -dn;
         hit.albedo = 0.18f;
         if (hit.t <= 0.0)
-          hit.t = kInf;
+          hit.t = kNoHit;
       }
       const long bin = static_cast<long>(std::floor((ray_az + M_PI) / bin_width));
       for (const std::uint32_t index : bins[static_cast<std::size_t>(

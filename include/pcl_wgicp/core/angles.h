@@ -11,6 +11,9 @@ namespace core
 /** \brief pi, to double precision. */
 constexpr double kPi = 3.14159265358979323846;
 
+/** \brief One degree, in radians. */
+constexpr double kRadiansPerDegree = kPi / 180.0;
+
 /** \brief Degrees -> radians. */
 constexpr double
 degToRad(double degrees)

@@ -15,10 +15,12 @@
 #include <pcl/point_cloud.h>
 #include <pcl/type_traits.h>
 
+#ifndef PCL_WGICP_PCL_PRECOMPILED_TYPE
 #include <pcl/impl/pcl_base.hpp>
 #include <pcl/kdtree/impl/kdtree_flann.hpp>
 #include <pcl/search/impl/kdtree.hpp>
 #include <pcl/search/impl/search.hpp>
+#endif
 
 #include <algorithm>
 #include <cmath>

@@ -18,6 +18,9 @@ struct Colour {
   double b = 0.0; ///< blue
 };
 
+/** \brief Black, the colour of axes, ticks and text. */
+inline constexpr Colour kBlack{ 0.0, 0.0, 0.0 };
+
 /** \brief A colour from 8-bit channels. */
 Colour rgb(int r, int g, int b);
 

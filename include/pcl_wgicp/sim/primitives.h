@@ -38,9 +38,12 @@ struct Primitive {
   void updateRadius();
 };
 
+/** \brief The range of a ray that hits nothing (and the bound of an unbounded slab). */
+constexpr double kNoHit = std::numeric_limits<double>::infinity();
+
 /** \brief The nearest hit along a ray so far. */
 struct Hit {
-  double t = std::numeric_limits<double>::infinity(); ///< range, metres
+  double t = kNoHit; ///< range, metres
   double cos_incidence = 1.0;
   float albedo = 0.0f;
   bool dynamic = false;
