@@ -10,6 +10,15 @@ option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" O
 option(PCL_WGICP_UNITY_BUILD "Compile the library's files in batches (a faster clean build)" ON)
 option(PCL_WGICP_UNITY_TESTS "Compile the tests in batches into one executable (else one per file)" ON)
 option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+# The sanitizer stage of CI (scripts/sanitizers.sh ci) instruments this part only: the PCL-free
+# registration core, the network, the parallel loops and every reader of untrusted input.
+option(PCL_WGICP_CORE_ONLY
+       "Build only src/core, src/common, src/io and their tests (no PCL classes, programs)" OFF)
+set(PCL_WGICP_CORE_ONLY_MODULES "core;common;io" CACHE STRING
+    "With PCL_WGICP_CORE_ONLY: the folders of src/ to build (the TSan stage needs core;common)")
+set(PCL_WGICP_CORE_ONLY_TESTS
+    "common;wgicp_core;weight_network;point_features;model_io;model_path;model_cache;sequence_io;pose_formats;fuzz_regressions;deskew"
+    CACHE STRING "With PCL_WGICP_CORE_ONLY: the tests/test_<unit>.cpp to build")
 # ThreadSanitizer cannot see the synchronisation inside Debian's (uninstrumented) oneTBB, but it
 # can see OpenMP's through libarcher: the sanitizer script's TSan build runs the same loops on
 # OpenMP (common/parallel.h) to check the library's own code for races.
@@ -67,6 +76,13 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
   $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
 
 file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(PCL_WGICP_CORE_ONLY)
+  string(REPLACE ";" "|" PCL_WGICP_CORE_ONLY_REGEX "${PCL_WGICP_CORE_ONLY_MODULES}")
+  list(FILTER PCL_WGICP_SOURCES INCLUDE REGEX
+       "/src/(${PCL_WGICP_CORE_ONLY_REGEX})/|/src/model_path[.]cpp$")
+  set(PCL_WGICP_BUILD_EXAMPLES OFF)
+  set(PCL_WGICP_BUILD_BENCHMARKS OFF)
+endif()
 add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 # Unity build: the library's files are compiled in batches, so PCL's and Eigen's headers are
 # parsed, and their templates instantiated, once per batch instead of once per file. The

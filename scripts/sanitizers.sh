@@ -5,7 +5,13 @@
 # scenes, running them; (2) one ThreadSanitizer build (build-tsan) of the threaded code's tests
 # (registration, covariances, network, estimator, simulator, the concurrency test), running
 # them with LLVM's libomp and its TSan annotations (libarcher). Any report fails the stage.
-#   bash scripts/sanitizers.sh [asan|tsan|all]   (default all)
+#   bash scripts/sanitizers.sh [asan|tsan|all|ci]   (default all)
+# ci (what .ci/run calls): the same two sanitizer builds of the core-only library
+# (-DPCL_WGICP_CORE_ONLY=ON; not the PCL classes, odometry, mapping, simulator): ASan + UBSan of
+# src/core, src/common and src/io (registration core, covariances, network, parallel loops, every
+# reader of untrusted input) with their tests and the fuzz corpus replayed through the
+# instrumented readers (scripts/fuzz_replay.sh); TSan of src/core and src/common with the tests
+# of the threaded code.
 # PCL_WGICP_SANITIZE_ALL=1 builds and runs every unit test under ASan+UBSan (slow).
 # Real-data tests skip here (PCL_WGICP_SANITIZE_DATA=1 runs them too, slow under ASan).
 set -euo pipefail
@@ -28,6 +34,45 @@ tsan_tests=(test_common test_wgicp_core test_wgicp test_wgicp_weights test_weigh
             test_lidar_simulator test_point_weight_estimation test_concurrency)
 
 stage_start=$(date +%s)
+if [[ "$what" == ci ]]; then
+  # No -g: the reports name functions (the symbolizer reads the symbol table), and the
+  # objects stay small. One test executable (unity build) per sanitizer. Three tests of the
+  # network take minutes instrumented (finite differences over every input and parameter, a
+  # training loop; 131, 25 and 12 s under ASan): the full asan/tsan modes run them.
+  ci_filter="-WeightNetwork.InputGradientMatchesFiniteDifferences:WeightNetwork.ParameterGradientMatchesFiniteDifferences:Adam.TrainsTheNetworkOnAToyTarget"
+  ci_common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
+             -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O1" "-DCMAKE_C_FLAGS_RELEASE=-O1"
+             -DPCL_WGICP_CORE_ONLY=ON -DPCL_WGICP_WERROR=ON -DPCL_WGICP_DATA_DIR="$data_dir")
+  t0=$(date +%s)
+  san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+  cmake -S . -B build-asan-core "${ci_common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON \
+        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
+        "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
+  cmake --build build-asan-core -j"$jobs"
+  echo "== ASan+UBSan: core tests"
+  ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=1" \
+    UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" PCL_WGICP_DATA_DIR="$data_dir" \
+    build-asan-core/tests/pcl_wgicp_tests --gtest_brief=1 --gtest_filter="$ci_filter"
+  PCL_WGICP_FUZZ_PREBUILT=1 bash scripts/fuzz_replay.sh build-asan-core
+  echo "ASan+UBSan (core) stage: $(( $(date +%s) - t0 )) s"
+  t0=$(date +%s)
+  san="-fsanitize=thread -fno-omit-frame-pointer"
+  # The threaded code of the core only: parallel loops, reductions, covariances, network.
+  cmake -S . -B build-tsan-core "${ci_common[@]}" -DPCL_WGICP_PARALLEL_OPENMP=ON \
+        "-DPCL_WGICP_CORE_ONLY_MODULES=core;common" \
+        "-DPCL_WGICP_CORE_ONLY_TESTS=common;wgicp_core;weight_network;deskew" \
+        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
+        "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
+  cmake --build build-tsan-core -j"$jobs"
+  archer="$(ls /usr/lib/llvm-14/lib/libarcher.so 2>/dev/null || true)"
+  echo "== TSan: core tests"
+  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:ignore_noninstrumented_modules=1:suppressions=$(pwd)/scripts/tsan.supp" \
+    OMP_TOOL_LIBRARIES="$archer" ARCHER_OPTIONS="verbose=0" OMP_NUM_THREADS=4 \
+    PCL_WGICP_DATA_DIR="$data_dir" build-tsan-core/tests/pcl_wgicp_tests --gtest_brief=1 --gtest_filter="$ci_filter"
+  echo "TSan (core) stage: $(( $(date +%s) - t0 )) s"
+  echo "sanitizers (ci) finished in $(( $(date +%s) - stage_start )) s"
+  exit 0
+fi
 if [[ "$what" == all || "$what" == asan ]]; then
   t0=$(date +%s)
   san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"

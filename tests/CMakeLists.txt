@@ -11,6 +11,14 @@ target_include_directories(pcl_wgicp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_
                            ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
 file(GLOB PCL_WGICP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+if(PCL_WGICP_CORE_ONLY)
+  # The tests of the core-only library (PCL_WGICP_CORE_ONLY): registration core, covariances,
+  # network, parallel loops, readers, model files, fuzz regressions.
+  set(PCL_WGICP_TEST_SOURCES)
+  foreach(unit ${PCL_WGICP_CORE_ONLY_TESTS})
+    list(APPEND PCL_WGICP_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_${unit}.cpp)
+  endforeach()
+endif()
 
 function(pcl_wgicp_add_test name)
   add_executable(${name} ${ARGN})

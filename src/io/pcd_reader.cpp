@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -104,6 +105,38 @@ headerWord(const std::string& path, const std::string& key)
     if (line.rfind(key + " ", 0) == 0)
       return line.substr(key.size() + 1, 32);
   return "?";
+}
+
+/** PCL's readHeader sizes (and zeroes) the data buffer from the header's point count
+ * before it reads a byte of the data: a corrupt count must not make it allocate
+ * gigabytes, which on a machine that overcommits memory would not even fail. Every
+ * point takes at least one byte of the file, and LZF compresses by at most about
+ * 90:1, so a header claiming more than 128 points per byte of the file is corrupt. */
+void
+checkClaimedPoints(const std::string& path)
+{
+  std::error_code error;
+  const std::uintmax_t bytes = std::filesystem::file_size(path, error);
+  if (error)
+    return; // the reader reports what it cannot read
+  const auto count = [&](const char* key) -> std::uint64_t {
+    const std::string word = headerWord(path, key);
+    char* end = nullptr;
+    const unsigned long long value = std::strtoull(word.c_str(), &end, 10);
+    return end == word.c_str() ? 0 : static_cast<std::uint64_t>(value);
+  };
+  const std::uint64_t width = count("WIDTH"), height = count("HEIGHT"),
+                      points = count("POINTS");
+  const std::uint64_t by_size
+      = height == 0 || width <= std::numeric_limits<std::uint64_t>::max() / height
+            ? width * height
+            : std::numeric_limits<std::uint64_t>::max();
+  if (std::max(points, by_size) / 128 > bytes)
+    fail(path,
+         "the header claims more points (WIDTH " + std::to_string(width) + " x HEIGHT "
+             + std::to_string(height) + ", POINTS " + std::to_string(points)
+             + ") than the file's " + std::to_string(bytes)
+             + " bytes can hold (a corrupt header)");
 }
 
 bool
@@ -234,6 +267,7 @@ loadPcd(const std::string& path, PointTimes* times)
   int version = 0, data_type = 0;
   unsigned int data_offset = 0;
   int header_status = -1;
+  checkClaimedPoints(path);
   try {
     header_status = reader.readHeader(
         path, blob, origin, orientation, version, data_type, data_offset);
