@@ -70,9 +70,11 @@ file(RELATIVE_PATH PCL_WGICP_LIB_TO_MODEL_DIR ${CMAKE_INSTALL_FULL_LIBDIR} ${PCL
 add_library(pcl_wgicp_warnings INTERFACE)
 # GCC 12 reports false positives inside Eigen: -Warray-bounds in umeyama (which PCL's ICP
 # headers instantiate in every translation unit using them) and -Wuse-after-free in
-# dynamic-size expressions.
+# dynamic-size expressions. -Wsubobject-linkage flags a class "in a header" that holds a type from
+# an anonymous namespace; in a unity batch every file but the batch's own is such a "header".
 target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
   $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds -Wno-use-after-free>
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<OR:$<BOOL:${PCL_WGICP_UNITY_BUILD}>,$<BOOL:${PCL_WGICP_UNITY_TESTS}>>>:-Wno-subobject-linkage>
   $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
 
 file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
