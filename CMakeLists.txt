@@ -15,7 +15,7 @@ option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only
 option(PCL_WGICP_CORE_ONLY
        "Build only src/core, src/common, src/io and their tests (no PCL classes, programs)" OFF)
 set(PCL_WGICP_CORE_ONLY_MODULES "core;common;io" CACHE STRING
-    "With PCL_WGICP_CORE_ONLY: the folders of src/ to build (the TSan stage needs core;common)")
+    "With PCL_WGICP_CORE_ONLY: the folders of src/ to build (the TSan stage adds sim)")
 set(PCL_WGICP_CORE_ONLY_TESTS
     "common;wgicp_core;weight_network;point_features;model_io;model_path;model_cache;sequence_io;pose_formats;fuzz_regressions;deskew"
     CACHE STRING "With PCL_WGICP_CORE_ONLY: the tests/test_<unit>.cpp to build")

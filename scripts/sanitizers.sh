@@ -10,8 +10,8 @@
 # (-DPCL_WGICP_CORE_ONLY=ON; not the PCL classes, odometry, mapping, simulator): ASan + UBSan of
 # src/core, src/common and src/io (registration core, covariances, network, parallel loops, every
 # reader of untrusted input) with their tests and the fuzz corpus replayed through the
-# instrumented readers (scripts/fuzz_replay.sh); TSan of src/core and src/common with the tests
-# of the threaded code.
+# instrumented readers (scripts/fuzz_replay.sh); TSan of src/core, src/common, src/io and src/sim
+# with the tests of the threaded code (loops, reductions, covariances, network, ray casting).
 # PCL_WGICP_SANITIZE_ALL=1 builds and runs every unit test under ASan+UBSan (slow).
 # Real-data tests skip here (PCL_WGICP_SANITIZE_DATA=1 runs them too, slow under ASan).
 set -euo pipefail
@@ -57,10 +57,10 @@ if [[ "$what" == ci ]]; then
   echo "ASan+UBSan (core) stage: $(( $(date +%s) - t0 )) s"
   t0=$(date +%s)
   san="-fsanitize=thread -fno-omit-frame-pointer"
-  # The threaded code of the core only: parallel loops, reductions, covariances, network.
+  # The threaded code: parallel loops, reductions, covariances, network, the simulator's rays.
   cmake -S . -B build-tsan-core "${ci_common[@]}" -DPCL_WGICP_PARALLEL_OPENMP=ON \
-        "-DPCL_WGICP_CORE_ONLY_MODULES=core;common" \
-        "-DPCL_WGICP_CORE_ONLY_TESTS=common;wgicp_core;weight_network;deskew" \
+        "-DPCL_WGICP_CORE_ONLY_MODULES=core;common;io;sim" \
+        "-DPCL_WGICP_CORE_ONLY_TESTS=common;wgicp_core;weight_network;deskew;sim_sweep_traffic" \
         "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
         "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
   cmake --build build-tsan-core -j"$jobs"
