@@ -287,6 +287,24 @@ TEST(Sequence, PcdHeaderClaimingBillionsOfPointsIsAnError)
                       { dir.file("h.pcd"), "4000000000" });
 }
 
+// The reader refuses headers claiming more than 128 points per byte of the file before
+// PCL allocates; the most compressible real cloud, identical points in
+// binary_compressed, must stay well inside that bound and load.
+TEST(Sequence, PcdCompressedIdenticalPointsLoad)
+{
+  TempDir dir;
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  cloud.resize(200000);
+  for (auto& p : cloud)
+    p.x = p.y = p.z = p.intensity = 0.0f;
+  pcl::io::savePCDFileBinaryCompressed(dir.file("z.pcd"), cloud);
+  const auto bytes = std::filesystem::file_size(dir.file("z.pcd"));
+  EXPECT_LT(200000.0 / static_cast<double>(bytes), 64.0) << bytes << " bytes";
+  const auto loaded = pcl_wgicp::loadPcd(dir.file("z.pcd"));
+  ASSERT_EQ(loaded->size(), 200000u);
+  EXPECT_EQ((*loaded)[199999].x, 0.0f);
+}
+
 TEST(Sequence, PcdTruncatedCompressedIsAnError)
 {
   TempDir dir;
