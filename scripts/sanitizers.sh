@@ -33,6 +33,31 @@ asan_tests=(test_sequence_io test_model_io test_model_path test_fuzz_regressions
 tsan_tests=(test_common test_wgicp_core test_wgicp test_wgicp_weights test_weight_network
             test_lidar_simulator test_point_weight_estimation test_concurrency)
 
+asan_flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+tsan_flags="-fsanitize=thread -fno-omit-frame-pointer"
+# configure <build dir> <sanitizer flags> <cmake arguments...>
+configure() {
+  local dir="$1" san="$2"
+  shift 2
+  cmake -S . -B "$dir" "$@" "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" \
+        "-DCMAKE_EXE_LINKER_FLAGS=$san" "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
+}
+use_asan_runtime() {
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1:detect_stack_use_after_return=1"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+}
+# libomp's worker threads synchronise through the runtime, which TSan cannot see; the OMPT
+# tool libarcher (LLVM) tells TSan about every OpenMP barrier, task and lock.
+use_tsan_runtime() {
+  local archer
+  archer="$(ls /usr/lib/llvm-14/lib/libarcher.so 2>/dev/null || true)"
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:ignore_noninstrumented_modules=1:suppressions=$(pwd)/scripts/tsan.supp"
+  if [[ -n "$archer" ]]; then
+    export OMP_TOOL_LIBRARIES="$archer" ARCHER_OPTIONS="verbose=0"
+  fi
+  export OMP_NUM_THREADS="${OMP_NUM_THREADS:-4}"
+}
+
 stage_start=$(date +%s)
 if [[ "$what" == ci ]]; then
   # No -g: the reports name functions (the symbolizer reads the symbol table), and the
@@ -44,43 +69,33 @@ if [[ "$what" == ci ]]; then
              -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O1" "-DCMAKE_C_FLAGS_RELEASE=-O1"
              -DPCL_WGICP_CORE_ONLY=ON -DPCL_WGICP_WERROR=ON -DPCL_WGICP_DATA_DIR="$data_dir")
   t0=$(date +%s)
-  san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-  cmake -S . -B build-asan-core "${ci_common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON \
-        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
-        "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
+  configure build-asan-core "$asan_flags" "${ci_common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON
   cmake --build build-asan-core -j"$jobs"
   echo "== ASan+UBSan: core tests"
-  ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=1" \
-    UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" PCL_WGICP_DATA_DIR="$data_dir" \
-    build-asan-core/tests/pcl_wgicp_tests --gtest_brief=1 --gtest_filter="$ci_filter"
+  (use_asan_runtime
+   PCL_WGICP_DATA_DIR="$data_dir" build-asan-core/tests/pcl_wgicp_tests --gtest_brief=1 \
+     --gtest_filter="$ci_filter")
   PCL_WGICP_FUZZ_PREBUILT=1 bash scripts/fuzz_replay.sh build-asan-core
   echo "ASan+UBSan (core) stage: $(( $(date +%s) - t0 )) s"
   t0=$(date +%s)
-  san="-fsanitize=thread -fno-omit-frame-pointer"
   # The threaded code: parallel loops, reductions, covariances, network, the simulator's rays.
-  cmake -S . -B build-tsan-core "${ci_common[@]}" -DPCL_WGICP_PARALLEL_OPENMP=ON \
-        "-DPCL_WGICP_CORE_ONLY_MODULES=core;common;io;sim" \
-        "-DPCL_WGICP_CORE_ONLY_TESTS=common;wgicp_core;weight_network;deskew;sim_sweep_traffic" \
-        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
-        "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
+  configure build-tsan-core "$tsan_flags" "${ci_common[@]}" -DPCL_WGICP_PARALLEL_OPENMP=ON \
+            "-DPCL_WGICP_CORE_ONLY_MODULES=core;common;io;sim" \
+            "-DPCL_WGICP_CORE_ONLY_TESTS=common;wgicp_core;weight_network;deskew;sim_sweep_traffic"
   cmake --build build-tsan-core -j"$jobs"
-  archer="$(ls /usr/lib/llvm-14/lib/libarcher.so 2>/dev/null || true)"
   echo "== TSan: core tests"
-  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:ignore_noninstrumented_modules=1:suppressions=$(pwd)/scripts/tsan.supp" \
-    OMP_TOOL_LIBRARIES="$archer" ARCHER_OPTIONS="verbose=0" OMP_NUM_THREADS=4 \
-    PCL_WGICP_DATA_DIR="$data_dir" build-tsan-core/tests/pcl_wgicp_tests --gtest_brief=1 --gtest_filter="$ci_filter"
+  (use_tsan_runtime
+   PCL_WGICP_DATA_DIR="$data_dir" build-tsan-core/tests/pcl_wgicp_tests --gtest_brief=1 \
+     --gtest_filter="$ci_filter")
   echo "TSan (core) stage: $(( $(date +%s) - t0 )) s"
   echo "sanitizers (ci) finished in $(( $(date +%s) - stage_start )) s"
   exit 0
 fi
 if [[ "$what" == all || "$what" == asan ]]; then
   t0=$(date +%s)
-  san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-  cmake -S . -B build-asan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON \
-        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
-        "-DCMAKE_SHARED_LINKER_FLAGS=$san" -DPCL_WGICP_DATA_DIR="$data_dir" > /dev/null
-  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1:detect_stack_use_after_return=1"
-  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  configure build-asan "$asan_flags" "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON \
+            -DPCL_WGICP_DATA_DIR="$data_dir"
+  use_asan_runtime
   if [[ "${PCL_WGICP_SANITIZE_ALL:-0}" == 1 ]]; then
     cmake --build build-asan -j"$jobs"
     ctest --test-dir build-asan --output-on-failure -j"$jobs"
@@ -97,21 +112,12 @@ if [[ "$what" == all || "$what" == asan ]]; then
 fi
 if [[ "$what" == all || "$what" == tsan ]]; then
   t0=$(date +%s)
-  san="-fsanitize=thread -fno-omit-frame-pointer"
   # The loops run on OpenMP here (PCL_WGICP_PARALLEL_OPENMP): Debian's oneTBB is not
   # instrumented, and TSan reports its internal task hand-over as races.
-  cmake -S . -B build-tsan "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=OFF -DPCL_WGICP_PARALLEL_OPENMP=ON \
-        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" \
-        "-DCMAKE_SHARED_LINKER_FLAGS=$san" -DPCL_WGICP_DATA_DIR="$data_dir" > /dev/null
+  configure build-tsan "$tsan_flags" "${common[@]}" -DPCL_WGICP_BUILD_FUZZERS=OFF \
+            -DPCL_WGICP_PARALLEL_OPENMP=ON -DPCL_WGICP_DATA_DIR="$data_dir"
   cmake --build build-tsan -j"$jobs" --target "${tsan_tests[@]}"
-  # libomp's worker threads synchronise through the runtime, which TSan cannot see; the OMPT
-  # tool libarcher (LLVM) tells TSan about every OpenMP barrier, task and lock.
-  archer="$(ls /usr/lib/llvm-14/lib/libarcher.so 2>/dev/null || true)"
-  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0:ignore_noninstrumented_modules=1:suppressions=$(pwd)/scripts/tsan.supp"
-  if [[ -n "$archer" ]]; then
-    export OMP_TOOL_LIBRARIES="$archer" ARCHER_OPTIONS="verbose=0"
-  fi
-  export OMP_NUM_THREADS="${OMP_NUM_THREADS:-4}"
+  use_tsan_runtime
   for t in "${tsan_tests[@]}"; do
     echo "== TSan: $t"
     PCL_WGICP_DATA_DIR="$data_dir" "build-tsan/tests/$t" --gtest_brief=1
