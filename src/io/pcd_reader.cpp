@@ -119,14 +119,22 @@ checkClaimedPoints(const std::string& path)
   const std::uintmax_t bytes = std::filesystem::file_size(path, error);
   if (error)
     return; // the reader reports what it cannot read
-  const auto count = [&](const char* key) -> std::uint64_t {
-    const std::string word = headerWord(path, key);
-    char* end = nullptr;
-    const unsigned long long value = std::strtoull(word.c_str(), &end, 10);
-    return end == word.c_str() ? 0 : static_cast<std::uint64_t>(value);
-  };
-  const std::uint64_t width = count("WIDTH"), height = count("HEIGHT"),
-                      points = count("POINTS");
+  // One pass over the header (its first 64 lines, as headerWord reads them); the first
+  // line of each key counts, and a word that is no number counts as 0.
+  std::uint64_t width = 0, height = 0, points = 0;
+  bool seen[3] = { false, false, false };
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  for (int n = 0; n < 64 && std::getline(in, line) && line.rfind("DATA", 0) != 0; ++n) {
+    const std::size_t space = line.find(' ');
+    const std::string key = line.substr(0, space);
+    const int k = key == "WIDTH" ? 0 : key == "HEIGHT" ? 1 : key == "POINTS" ? 2 : -1;
+    if (k < 0 || space == std::string::npos || seen[k])
+      continue;
+    seen[k] = true;
+    const std::uint64_t value = std::strtoull(line.c_str() + space + 1, nullptr, 10);
+    (k == 0 ? width : k == 1 ? height : points) = value;
+  }
   const std::uint64_t by_size
       = height == 0 || width <= std::numeric_limits<std::uint64_t>::max() / height
             ? width * height
