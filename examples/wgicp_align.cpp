@@ -10,6 +10,7 @@
  */
 #include "cli_args.h"
 
+#include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/io/sequence.h>
@@ -233,8 +234,9 @@ main(int argc, char** argv)
     if (!out.empty()) {
       Cloud moved;
       pcl::transformPointCloud(*source_full, moved, T.cast<float>());
-      if (pcl::io::savePCDFileBinary(out, moved) < 0)
-        failWith(out + ": cannot write");
+      pcl_wgicp::common::writeFileAtomically(out, [&](const std::string& tmp) {
+        return pcl::io::savePCDFileBinary(tmp, moved) >= 0;
+      });
       std::printf("wrote %s (full-resolution source in the target frame)\n",
                   out.c_str());
     }

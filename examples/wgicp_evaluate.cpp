@@ -16,6 +16,7 @@
  */
 #include "cli_args.h"
 
+#include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
@@ -479,7 +480,8 @@ main(int argc, char** argv)
     for (const double t : thresholds)
       methods.push_back({ "adaptive", 0.0, 0, kd, 0.0, t });
 
-    std::ofstream per_frame(out + "/per_frame.csv");
+    pcl_wgicp::common::AtomicOutputFile per_frame_file(out + "/per_frame.csv");
+    std::ostream& per_frame = per_frame_file.stream();
     per_frame << "dataset,sequence,method,kind,ratio,seed,kd,frame,converged,rpe_t_m,"
                  "rpe_r_deg,"
                  "ms_neighbourhoods,ms_network,ms_align,points,dropped\n";
@@ -552,7 +554,9 @@ main(int argc, char** argv)
     }
 
     // --- summary ---
-    std::ofstream csv(out + "/summary.csv");
+    per_frame_file.commit();
+    pcl_wgicp::common::AtomicOutputFile csv_file(out + "/summary.csv");
+    std::ostream& csv = csv_file.stream();
     csv << "dataset,method,frames,failures,rpe_t_mean_cm,rpe_t_median_cm,rpe_r_mean_"
            "deg,t_rel_short_pct,"
            "ms_neighbourhoods,ms_network,ms_align,ms_total\n";
@@ -714,7 +718,9 @@ main(int argc, char** argv)
          << "× (≤ 0.70: " << (ms50 <= 0.7 * plain_ms ? "**met**" : "**missed**")
          << ")\n";
     }
-    std::ofstream(out + "/summary.md") << md.str();
+    csv_file.commit();
+    pcl_wgicp::common::writeStreamAtomically(out + "/summary.md",
+                                             [&](std::ostream& f) { f << md.str(); });
     writeSvg(out + "/error_vs_rejection.svg", names, curves, plain_t);
     std::printf("%s", md.str().c_str());
     std::printf(

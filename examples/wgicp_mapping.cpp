@@ -16,6 +16,7 @@
 #include "deskew_option.h"
 #include "reference_poses.h"
 
+#include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/io/plot_figure.h>
 #include <pcl_wgicp/io/plot_xy.h>
@@ -144,20 +145,6 @@ showProgress(std::size_t done,
   if (done == total)
     std::fprintf(stderr, "\n");
   std::fflush(stderr);
-}
-
-/** Write through a temporary name, so a killed program leaves no half-written file. */
-template <typename Write>
-void
-writeAtomically(const fs::path& path, Write write)
-{
-  const fs::path tmp = path.string() + ".tmp";
-  if (!write(tmp.string()))
-    failWith(path.string() + ": cannot write");
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec)
-    failWith(path.string() + ": cannot write (" + ec.message() + ")");
 }
 
 /** map.png: the map's points from above (grey: above the ground, within 40 m of the
@@ -497,55 +484,48 @@ main(int argc, char** argv)
     if (ec)
       failWith(out + ": cannot create folder (" + ec.message() + ")");
     const fs::path dir(out);
-    writeAtomically(dir / "poses.txt", [&](const std::string& p) {
-      pcl_wgicp::saveKittiPoses(p, after);
-      return true;
-    });
-    writeAtomically(dir / "odometry_poses.txt", [&](const std::string& p) {
-      pcl_wgicp::saveKittiPoses(p, before);
-      return true;
-    });
-    writeAtomically(dir / "poses.tum", [&](const std::string& p) {
-      pcl_wgicp::io::saveTumPoses(
-          p, after, pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), n));
-      return true;
-    });
-    writeAtomically(dir / "loops.csv", [&](const std::string& p) {
-      std::ofstream f(p);
-      f << "query,match,descriptor_distance,yaw_deg,overlap,translation_information,"
-           "correction_m,allowed_correction_m,converged,accepted,reason,"
-           "T_match_query (row-major 3x4)\n";
-      for (const auto& l : loops) {
-        f << l.query << ',' << l.match << ',' << l.descriptor_distance << ','
-          << l.yaw_deg << ',' << l.overlap << ',' << l.translation_information << ','
-          << l.correction << ',' << l.allowed_correction << ',' << l.converged << ','
-          << l.accepted << ',' << l.reason;
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 4; ++c)
-            f << (r == 0 && c == 0 ? ",\"" : " ") << l.relative(r, c);
-        f << "\"\n";
-      }
-      return static_cast<bool>(f.flush());
-    });
+    // Every writer goes through a temporary name (common/atomic_file.h), so a killed
+    // program leaves no half-written file.
+    pcl_wgicp::saveKittiPoses((dir / "poses.txt").string(), after);
+    pcl_wgicp::saveKittiPoses((dir / "odometry_poses.txt").string(), before);
+    pcl_wgicp::io::saveTumPoses(
+        (dir / "poses.tum").string(),
+        after,
+        pcl_wgicp::io::sequenceTimestamps(sequence.getFolder(), n));
+    pcl_wgicp::common::writeStreamAtomically(
+        (dir / "loops.csv").string(), [&](std::ostream& f) {
+          f << "query,match,descriptor_distance,yaw_deg,overlap,translation_"
+               "information,"
+               "correction_m,allowed_correction_m,converged,accepted,reason,"
+               "T_match_query (row-major 3x4)\n";
+          for (const auto& l : loops) {
+            f << l.query << ',' << l.match << ',' << l.descriptor_distance << ','
+              << l.yaw_deg << ',' << l.overlap << ',' << l.translation_information
+              << ',' << l.correction << ',' << l.allowed_correction << ','
+              << l.converged << ',' << l.accepted << ',' << l.reason;
+            for (int r = 0; r < 3; ++r)
+              for (int c = 0; c < 4; ++c)
+                f << (r == 0 && c == 0 ? ",\"" : " ") << l.relative(r, c);
+            f << "\"\n";
+          }
+        });
     const auto map = mapper.buildMap(map_voxel);
-    writeAtomically(dir / "map.pcd", [&](const std::string& p) {
-      if (mapper.hasWeights())
-        return pcl::io::savePCDFileBinary(p, *map) >= 0;
-      pcl::PointCloud<pcl::PointXYZI> plain;
-      pcl::copyPointCloud(*map, plain);
-      return pcl::io::savePCDFileBinary(p, plain) >= 0;
-    });
+    pcl_wgicp::common::writeFileAtomically(
+        (dir / "map.pcd").string(), [&](const std::string& p) {
+          if (mapper.hasWeights())
+            return pcl::io::savePCDFileBinary(p, *map) >= 0;
+          pcl::PointCloud<pcl::PointXYZI> plain;
+          pcl::copyPointCloud(*map, plain);
+          return pcl::io::savePCDFileBinary(p, plain) >= 0;
+        });
     drawMap((dir / "map.png").string(), *map, before, after, reference.get(), loops);
     report.print("wrote %s: poses.txt poses.tum odometry_poses.txt loops.csv map.pcd "
                  "(%zu points%s) map.png report.txt\n",
                  out.c_str(),
                  map->size(),
                  mapper.hasWeights() ? ", with weights" : "");
-    writeAtomically(dir / "report.txt", [&](const std::string& p) {
-      std::ofstream f(p);
-      f << report.text();
-      return static_cast<bool>(f.flush());
-    });
+    pcl_wgicp::common::writeStreamAtomically(
+        (dir / "report.txt").string(), [&](std::ostream& f) { f << report.text(); });
     return 0;
   } catch (const std::exception& e) {
     failWith(e.what());

@@ -19,6 +19,7 @@
  */
 #include "cli_args.h"
 
+#include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/covariance.h>
@@ -268,8 +269,9 @@ main(int argc, char** argv)
                 w.size());
     std::printf("time: %.1f ms (downsampling + weights)\n", ms);
     if (!out.empty()) {
-      if (pcl::io::savePCDFileBinary(out, weights) < 0)
-        failWith(out + ": cannot write");
+      pcl_wgicp::common::writeFileAtomically(out, [&](const std::string& tmp) {
+        return pcl::io::savePCDFileBinary(tmp, weights) >= 0;
+      });
       std::printf("wrote %s (x y z intensity weight)\n", out.c_str());
     }
     if (!picture.empty()) {

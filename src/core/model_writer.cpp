@@ -1,11 +1,10 @@
 #include <pcl_wgicp/core/model_io.h>
 
+#include <pcl_wgicp/common/atomic_file.h>
+
 #include "model_format.h"
 
-#include <cerrno>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 
 namespace pcl_wgicp
 {
@@ -128,23 +127,13 @@ void
 saveModel(const Model& model, const std::string& path)
 {
   const std::vector<std::uint8_t> bytes = writeModelToBuffer(model);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw ModelError(
-          path, "cannot open '" + tmp + "' for writing: " + std::strerror(errno));
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    out.close();
-    if (!out)
-      throw ModelError(path, "writing '" + tmp + "' failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw ModelError(path, "cannot move the written file into place: " + ec.message());
+  try {
+    common::AtomicOutputFile file(path, true);
+    file.stream().write(reinterpret_cast<const char*>(bytes.data()),
+                        static_cast<std::streamsize>(bytes.size()));
+    file.commit();
+  } catch (const common::FileWriteError& e) {
+    throw ModelError(path, e.reason());
   }
 }
 

@@ -1,11 +1,11 @@
 #include <pcl_wgicp/io/kitti_bin.h>
 
+#include <pcl_wgicp/common/atomic_file.h>
+
 #include "text_file.h"
 
-#include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 
 namespace pcl_wgicp
 {
@@ -59,13 +59,13 @@ saveKittiBin(const std::string& path, const pcl::PointCloud<pcl::PointXYZI>& clo
     data[4 * i + 2] = cloud[i].z;
     data[4 * i + 3] = cloud[i].intensity;
   }
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out)
-    fail(path, std::string("cannot open for writing (") + std::strerror(errno) + ")");
-  out.write(reinterpret_cast<const char*>(data.data()),
-            static_cast<std::streamsize>(data.size() * sizeof(float)));
-  if (!out)
-    fail(path, "write error");
+  common::writeStreamAtomically<SequenceError>(
+      path,
+      [&](std::ostream& out) {
+        out.write(reinterpret_cast<const char*>(data.data()),
+                  static_cast<std::streamsize>(data.size() * sizeof(float)));
+      },
+      true);
 }
 
 } // namespace io

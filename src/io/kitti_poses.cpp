@@ -1,10 +1,11 @@
 #include <pcl_wgicp/io/kitti_poses.h>
 
+#include <pcl_wgicp/common/atomic_file.h>
+
 #include "text_file.h"
 
 #include <Eigen/LU>
 
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
 
@@ -44,20 +45,15 @@ loadKittiPoses(const std::string& path)
 void
 saveKittiPoses(const std::string& path, const PoseVector& poses)
 {
-  std::FILE* file = std::fopen(path.c_str(), "w");
-  if (!file)
-    fail(path, std::string("cannot open for writing (") + std::strerror(errno) + ")");
-  bool ok = true;
-  for (const Eigen::Matrix4d& T : poses) {
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c)
-        ok = ok
-             && std::fprintf(file, (r == 2 && c == 3) ? "%.9e\n" : "%.9e ", T(r, c))
-                    > 0;
-  }
-  ok = (std::fclose(file) == 0) && ok;
-  if (!ok)
-    fail(path, "write error");
+  common::writeStreamAtomically<SequenceError>(path, [&](std::ostream& out) {
+    char number[32];
+    for (const Eigen::Matrix4d& T : poses)
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) {
+          std::snprintf(number, sizeof number, "%.9e", T(r, c));
+          out << number << ((r == 2 && c == 3) ? '\n' : ' ');
+        }
+  });
 }
 
 PoseVector

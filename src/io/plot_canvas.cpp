@@ -1,5 +1,7 @@
 #include <pcl_wgicp/io/plot_canvas.h>
 
+#include <pcl_wgicp/common/atomic_file.h>
+
 #include <cairo-pdf.h>
 #include <cairo-svg.h>
 #include <cairo.h>
@@ -41,11 +43,18 @@ formatOf(const std::string& path)
 
 struct Canvas::Impl {
   std::string path;
+  std::string tmp; // the picture is drawn here and renamed onto path by finish()
   Format format = Format::PNG;
   int width = 0, height = 0;
   cairo_surface_t* surface = nullptr;
   cairo_t* cr = nullptr;
   bool finished = false;
+
+  void removeTemporary() const
+  {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+  }
 
   void release()
   {
@@ -94,8 +103,10 @@ Canvas::Canvas(const std::string& path, int width, int height) : impl_(new Impl)
                     + std::to_string(height) + " outside 16 .. 16384");
   impl_->width = width;
   impl_->height = height;
-  // Fail now, not after all the drawing, when the file cannot be created.
-  if (std::FILE* f = std::fopen(path.c_str(), "wb"))
+  // Fail now, not after all the drawing, when the file cannot be created; the
+  // picture goes to a temporary sibling until finish() renames it into place.
+  impl_->tmp = common::temporarySibling(path);
+  if (std::FILE* f = std::fopen(impl_->tmp.c_str(), "wb"))
     std::fclose(f);
   else
     throw PlotError(path + ": cannot create the file");
@@ -104,16 +115,17 @@ Canvas::Canvas(const std::string& path, int width, int height) : impl_(new Impl)
     impl_->surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height);
     break;
   case Format::SVG:
-    impl_->surface = cairo_svg_surface_create(path.c_str(), width, height);
+    impl_->surface = cairo_svg_surface_create(impl_->tmp.c_str(), width, height);
     break;
   case Format::PDF:
-    impl_->surface = cairo_pdf_surface_create(path.c_str(), width, height);
+    impl_->surface = cairo_pdf_surface_create(impl_->tmp.c_str(), width, height);
     break;
   }
   if (cairo_surface_status(impl_->surface) != CAIRO_STATUS_SUCCESS) {
     const std::string reason
         = cairo_status_to_string(cairo_surface_status(impl_->surface));
     impl_->release();
+    impl_->removeTemporary();
     throw PlotError(path + ": cannot start the picture (" + reason + ")");
   }
   impl_->cr = cairo_create(impl_->surface);
@@ -124,6 +136,8 @@ Canvas::Canvas(const std::string& path, int width, int height) : impl_(new Impl)
 Canvas::~Canvas()
 {
   impl_->release();
+  if (!impl_->finished) // never finished: no picture under the final name
+    impl_->removeTemporary();
 }
 
 int
@@ -279,16 +293,25 @@ Canvas::finish()
   cairo_status_t status = cairo_status(impl_->cr);
   if (status == CAIRO_STATUS_SUCCESS) {
     if (impl_->format == Format::PNG)
-      status = cairo_surface_write_to_png(impl_->surface, impl_->path.c_str());
+      status = cairo_surface_write_to_png(impl_->surface, impl_->tmp.c_str());
     else {
       cairo_surface_finish(impl_->surface);
       status = cairo_surface_status(impl_->surface);
     }
   }
   impl_->release();
-  if (status != CAIRO_STATUS_SUCCESS)
+  if (status != CAIRO_STATUS_SUCCESS) {
+    impl_->removeTemporary();
     throw PlotError(impl_->path + ": cannot write the picture ("
                     + cairo_status_to_string(status) + ")");
+  }
+  std::error_code ec;
+  std::filesystem::rename(impl_->tmp, impl_->path, ec);
+  if (ec) {
+    impl_->removeTemporary();
+    throw PlotError(impl_->path + ": cannot move the picture into place ("
+                    + ec.message() + ")");
+  }
 }
 
 } // namespace io

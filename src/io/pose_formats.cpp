@@ -1,5 +1,7 @@
 #include <pcl_wgicp/io/pose_formats.h>
 
+#include <pcl_wgicp/common/atomic_file.h>
+
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 
@@ -50,43 +52,39 @@ saveTumPoses(const std::string& path,
   if (poses.size() != timestamps.size())
     throw PoseFormatError(path + ": " + std::to_string(poses.size()) + " poses but "
                           + std::to_string(timestamps.size()) + " time stamps");
-  std::ofstream out(path);
-  if (!out)
-    throw PoseFormatError(path + ": cannot create the file");
-  out << "# timestamp tx ty tz qx qy qz qw\n";
-  char line[256];
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    const Eigen::Matrix4d& T = poses[i];
-    if (!T.allFinite() || !std::isfinite(timestamps[i]))
-      throw PoseFormatError(path + ": pose " + std::to_string(i) + " is not finite");
-    // The nearest rotation to the 3×3 block, so accumulated rounding does not skew the
-    // quaternion.
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(
-        T.topLeftCorner<3, 3>(), Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
-    if (R.determinant() < 0.0)
-      throw PoseFormatError(path + ": pose " + std::to_string(i)
-                            + " is a reflection, not a rotation");
-    Eigen::Quaterniond q(R);
-    q.normalize();
-    if (q.w() < 0.0)
-      q.coeffs() = -q.coeffs(); // one of the two equal quaternions, w >= 0
-    std::snprintf(line,
-                  sizeof(line),
-                  "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
-                  timestamps[i],
-                  T(0, 3),
-                  T(1, 3),
-                  T(2, 3),
-                  q.x(),
-                  q.y(),
-                  q.z(),
-                  q.w());
-    out << line;
-  }
-  out.flush();
-  if (!out)
-    throw PoseFormatError(path + ": write error");
+  common::writeStreamAtomically<PoseFormatError>(path, [&](std::ostream& out) {
+    out << "# timestamp tx ty tz qx qy qz qw\n";
+    char line[256];
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      const Eigen::Matrix4d& T = poses[i];
+      if (!T.allFinite() || !std::isfinite(timestamps[i]))
+        throw PoseFormatError(path + ": pose " + std::to_string(i) + " is not finite");
+      // The nearest rotation to the 3×3 block, so accumulated rounding does not skew
+      // the quaternion.
+      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(
+          T.topLeftCorner<3, 3>(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+      if (R.determinant() < 0.0)
+        throw PoseFormatError(path + ": pose " + std::to_string(i)
+                              + " is a reflection, not a rotation");
+      Eigen::Quaterniond q(R);
+      q.normalize();
+      if (q.w() < 0.0)
+        q.coeffs() = -q.coeffs(); // one of the two equal quaternions, w >= 0
+      std::snprintf(line,
+                    sizeof(line),
+                    "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n",
+                    timestamps[i],
+                    T(0, 3),
+                    T(1, 3),
+                    T(2, 3),
+                    q.x(),
+                    q.y(),
+                    q.z(),
+                    q.w());
+      out << line;
+    }
+  });
 }
 
 StampedPoses

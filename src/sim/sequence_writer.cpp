@@ -1,10 +1,11 @@
+#include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/sim/lidar_simulator.h>
 #include <pcl_wgicp/sim/sequence_writer.h>
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <ostream>
 
 namespace pcl_wgicp
 {
@@ -24,16 +25,14 @@ writeSimulatedSequence(const LidarSimulator& simulator,
     throw SequenceError(folder + ": cannot create the output folders (" + ec.message()
                         + ")");
   saveKittiPoses((fs::path(folder) / "poses.txt").string(), simulator.getPoses());
-  {
-    const std::string path = (fs::path(folder) / "times.txt").string();
-    std::FILE* file = std::fopen(path.c_str(), "w");
-    if (!file)
-      throw SequenceError(path + ": cannot open for writing");
-    for (std::size_t i = 0; i < simulator.size(); ++i)
-      std::fprintf(file, "%.6e\n", simulator.getFrameTime(i));
-    if (std::fclose(file) != 0)
-      throw SequenceError(path + ": write error");
-  }
+  common::writeStreamAtomically<SequenceError>(
+      (fs::path(folder) / "times.txt").string(), [&](std::ostream& out) {
+        char line[32];
+        for (std::size_t i = 0; i < simulator.size(); ++i) {
+          std::snprintf(line, sizeof line, "%.6e\n", simulator.getFrameTime(i));
+          out << line;
+        }
+      });
   for (std::size_t i = 0; i < simulator.size(); ++i) {
     const SimulatedFrame frame = simulator.simulateFrame(i);
     char name[32];
@@ -43,11 +42,13 @@ writeSimulatedSequence(const LidarSimulator& simulator,
         *frame.cloud);
     const std::string label_path
         = (fs::path(folder) / "labels" / (std::string(name) + ".label")).string();
-    std::ofstream labels(label_path, std::ios::binary | std::ios::trunc);
-    labels.write(reinterpret_cast<const char*>(frame.labels.data()),
-                 static_cast<std::streamsize>(frame.labels.size()));
-    if (!labels)
-      throw SequenceError(label_path + ": write error");
+    common::writeStreamAtomically<SequenceError>(
+        label_path,
+        [&](std::ostream& out) {
+          out.write(reinterpret_cast<const char*>(frame.labels.data()),
+                    static_cast<std::streamsize>(frame.labels.size()));
+        },
+        true);
     if (progress)
       progress(i + 1, simulator.size());
   }

@@ -32,7 +32,9 @@ public:
 /** \brief Horizontal placement of a text relative to its anchor point. */
 enum class TextAlign { LEFT, CENTRE, RIGHT };
 
-/** \brief A picture being drawn; finish() writes it. */
+/** \brief A picture being drawn; finish() writes it. It is drawn into a temporary
+ * sibling of its file (common/atomic_file.h) and appears under its name only when
+ * finish() succeeds; a canvas destroyed without finish() leaves no file. */
 class Canvas
 {
 public:
