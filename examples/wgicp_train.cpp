@@ -11,9 +11,13 @@
  * frames [55, 77) and the drives with seeds 301-303 are never seen: wgicp_evaluate
  * reports on them (docs/RESULTS.md). Without the data folder the training uses
  * simulated drives on the built-in path only.
+ *
+ * The whole training state goes to <out>.checkpoint after every epoch; a run that was
+ * killed continues with -resume and ends with the model an uninterrupted run gives.
  */
 #include "cli_args.h"
 
+#include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/weight_network.h>
@@ -28,7 +32,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
-#include <fstream>
+#include <filesystem>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -85,6 +89,13 @@ printHelp(const char* program)
       "  -no_augment           no rotation, dropout or range noise\n"
       "  -threads <n>          threads (default: all cores; the model does not depend "
       "on it)\n"
+      "  -checkpoint <file>    training state after every epoch (default: "
+      "<out>.checkpoint;\n"
+      "                        none: no checkpoints); removed once the model is "
+      "written\n"
+      "  -resume               continue from the checkpoint (same options and data): "
+      "the\n"
+      "                        model equals that of an uninterrupted run\n"
       "  -h                    this help\n",
       program);
 }
@@ -150,12 +161,21 @@ main(int argc, char** argv)
     cli::parseArgument(argc, argv, "-seed", seed);
     cli::parseArgument(argc, argv, "-init_seed", init_seed);
     cli::parseArgument(argc, argv, "-threads", threads);
+    std::string checkpoint;
+    cli::parseArgument(argc, argv, "-checkpoint", checkpoint);
+    const bool resume = pcl::console::find_switch(argc, argv, "-resume");
     options.augment = !pcl::console::find_switch(argc, argv, "-no_augment");
     const bool use_real = !pcl::console::find_switch(argc, argv, "-no_real");
     if (out.empty())
       failWith("-out <model.wgnn> is required (-h for help)");
     if (log.empty())
       log = out + ".csv";
+    if (checkpoint.empty())
+      checkpoint = out + ".checkpoint";
+    if (checkpoint == "none")
+      checkpoint.clear();
+    if (resume && checkpoint.empty())
+      failWith("-resume needs a checkpoint (not -checkpoint none)");
     if (real_repeat < 1 || real_repeat > 10)
       failWith("-real_repeat must be between 1 and 10");
     if (sim_train < 0 || sim_train > 4)
@@ -192,13 +212,29 @@ main(int argc, char** argv)
     options.threads = threads;
     options.max_minutes = minutes;
     options.seed = static_cast<std::uint32_t>(seed);
+    options.checkpoint_path = checkpoint;
+    options.resume = resume;
     if (threads > 0)
       omp_set_num_threads(threads);
-    {
-      std::ofstream probe(log);
-      if (!probe)
-        failWith("cannot write the log " + log);
+    std::string csv // the log, rewritten whole after every epoch
+        = "epoch,train_loss,train_pairs,skipped_not_converged,skipped_no_gradient,"
+          "skipped_failed,val_loss,val_rpe_t_cm,val_rpe_r_deg,val_pairs,val_failed,"
+          "best,"
+          "learning_rate,seconds\n";
+    const auto writeLog = [&log, &csv] {
+      pcl_wgicp::common::writeStreamAtomically(log,
+                                               [&csv](std::ostream& f) { f << csv; });
+    };
+    try {
+      writeLog();
+    } catch (const std::exception&) {
+      failWith("cannot write the log " + log);
     }
+    if (resume)
+      std::printf(std::filesystem::exists(checkpoint)
+                      ? "resuming from %s\n"
+                      : "no checkpoint %s yet: training from the start\n",
+                  checkpoint.c_str());
 
     // --- data ---
     const auto t0 = std::chrono::steady_clock::now();
@@ -300,17 +336,13 @@ main(int argc, char** argv)
     network.setNumberOfThreads(threads);
 
     // --- training ---
-    std::ofstream csv(log);
-    csv << "epoch,train_loss,train_pairs,skipped_not_converged,skipped_no_gradient,"
-           "skipped_failed,"
-           "val_loss,val_rpe_t_cm,val_rpe_r_deg,val_pairs,val_failed,best,learning_"
-           "rate,seconds\n";
     const auto on_epoch = [&](const pcl_wgicp::train::EpochRecord& r) {
       std::fprintf(stderr, "\r%80s\r", "");
       std::printf(
           "epoch %2d  train loss %.5f (%d pairs; skipped %d not converged, %d no "
           "gradient, "
-          "%d failed)  val loss %.5f  RPE %.2f cm %.3f deg (%d/%d failed)%s  %.0f s\n",
+          "%d failed)  val loss %.5f  RPE %.2f cm %.3f deg (%d/%d failed)%s  %.0f "
+          "s%s\n",
           r.epoch,
           r.train_loss,
           r.train_pairs,
@@ -323,7 +355,8 @@ main(int argc, char** argv)
           r.validation.failed,
           r.validation.pairs,
           r.best ? "  *best*" : "",
-          r.seconds);
+          r.seconds,
+          r.restored ? "  (from the checkpoint)" : "");
       for (std::size_t k = 0; k < r.validation.sequence_translation_error.size(); ++k)
         std::printf("    %s: %.3f cm\n",
                     validation_names[k].c_str(),
@@ -347,7 +380,8 @@ main(int argc, char** argv)
                     r.best ? 1 : 0,
                     r.learning_rate,
                     r.seconds);
-      csv << line << std::flush;
+      csv += line;
+      writeLog();
     };
     const auto on_pair = [&](int done, int total, double loss) {
       if (done % 5 == 0 || done == total)
@@ -390,6 +424,8 @@ main(int argc, char** argv)
     const pcl_wgicp::core::Model model = pcl_wgicp::core::makeModel(
         network, pcl_wgicp::core::pointFeatureNames(false), description.str());
     pcl_wgicp::core::saveModel(model, out);
+    if (!checkpoint.empty())
+      std::filesystem::remove(checkpoint);
     std::printf("wrote %s (best validation epoch), log %s, %.0f s in all\n",
                 out.c_str(),
                 log.c_str(),

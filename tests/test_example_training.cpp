@@ -4,13 +4,22 @@
 #include "example_runner.h"
 
 #include <pcl_wgicp/core/model_io.h>
+#include <pcl_wgicp/train/checkpoint.h>
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 // This file's own namespace: the unity build compiles several test files together.
 namespace test_example_training
@@ -137,6 +146,74 @@ TEST(ExampleTraining, TinyTrainThenEvaluate)
   EXPECT_NE(svg.str().find("</svg>"), std::string::npos);
   // 3 drives x 2 pairs x 18 methods, and a header.
   EXPECT_EQ(readLines(dir / "r/per_frame.csv").size(), 109u);
+}
+
+// wgicp_train killed with SIGKILL in the middle of its third epoch, then run again
+// with -resume, writes the model of an uninterrupted run.
+TEST(ExampleTraining, KilledTrainingResumesToTheSameModel)
+{
+  PCL_WGICP_REQUIRE_EXAMPLE("wgicp_train");
+  TempDir dir;
+  const auto args = [&dir](const std::string& out) {
+    return std::vector<std::string>{ "-out",        dir / out, "-data",         "none",
+                                     "-sim_train",  "1",       "-sim_traffic",  "0",
+                                     "-sim_frames", "5",       "-azimuth_step", "2",
+                                     "-epochs",     "5",       "-pairs",        "4",
+                                     "-patience",   "10",      "-threads",      "2" };
+  };
+  const ProgramRun whole = runExample("wgicp_train", args("whole.wgnn"));
+  ASSERT_EQ(whole.status, 0) << whole.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "whole.wgnn.checkpoint"))
+      << "removed once the model is written";
+
+  // The same run, killed once its checkpoint holds epoch 2.
+  const std::string checkpoint = dir / "killed.wgnn.checkpoint";
+  std::vector<std::string> argv_strings = args("killed.wgnn");
+  argv_strings.insert(argv_strings.begin(),
+                      (pcl_wgicp_test::examplesDir() / "wgicp_train").string());
+  std::vector<char*> argv;
+  for (std::string& a : argv_strings)
+    argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    ::dup2(null, 2);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  std::size_t epochs_saved = 0;
+  for (int i = 0; i < 12000 && epochs_saved < 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    try {
+      epochs_saved = pcl_wgicp::train::loadCheckpoint(checkpoint).history.size();
+    } catch (const pcl_wgicp::train::CheckpointError&) {
+      // not written yet; a whole file or none, never half of one
+    }
+  }
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  ASSERT_GE(epochs_saved, 3u);
+  EXPECT_FALSE(std::filesystem::exists(dir / "killed.wgnn"));
+  const auto log = readLines(dir / "killed.wgnn.csv");
+  EXPECT_GE(log.size(), 4u) << "header and epochs 0-2, every line whole";
+
+  std::vector<std::string> resume = args("killed.wgnn");
+  resume.push_back("-resume");
+  const ProgramRun resumed = runExample("wgicp_train", resume);
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("resuming from"), std::string::npos) << resumed.output;
+  EXPECT_NE(resumed.output.find("(from the checkpoint)"), std::string::npos);
+  const pcl_wgicp::core::Model a = pcl_wgicp::core::loadModel(dir / "whole.wgnn");
+  const pcl_wgicp::core::Model b = pcl_wgicp::core::loadModel(dir / "killed.wgnn");
+  EXPECT_TRUE(a.parameters == b.parameters)
+      << "max difference " << (a.parameters - b.parameters).cwiseAbs().maxCoeff();
+  EXPECT_EQ(readLines(dir / "killed.wgnn.csv").size(),
+            readLines(dir / "whole.wgnn.csv").size());
 }
 
 } // namespace test_example_training

@@ -6,6 +6,7 @@
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/model_path.h>
 #include <pcl_wgicp/point_weight_estimation.h>
+#include <pcl_wgicp/train/checkpoint.h>
 #include <pcl_wgicp/train/dataset.h>
 #include <pcl_wgicp/train/trainer.h>
 
@@ -285,6 +286,102 @@ TEST(Trainer, TinySeededRunLowersTheLossAndIsReproducible)
     hi = std::max(hi, p.weight);
   }
   EXPECT_GT(hi - lo, 0.3f);
+}
+
+// A run killed after an epoch and resumed from its checkpoint ends with exactly the
+// model, the history and the Adam state of the uninterrupted run; a damaged checkpoint
+// or one of another run is refused with one line.
+TEST(Trainer, ResumedRunEndsWithTheUninterruptedModel)
+{
+  const auto seq = tinyDrive(17, 6);
+  train::TrainerOptions options = tinyOptions();
+  options.epochs = 3;
+  options.decay_patience = 1; // the learning-rate schedule is part of the state
+  train::Trainer uninterrupted(options);
+  uninterrupted.addTrainingSequence(seq);
+  uninterrupted.addValidationSequence(seq);
+  core::WeightNetwork<float> expected = initialNetwork(uninterrupted);
+  const auto expected_history = uninterrupted.train(expected);
+  ASSERT_EQ(expected_history.size(), 4u);
+
+  const std::string path
+      = (std::filesystem::temp_directory_path()
+         / ("pcl_wgicp_checkpoint_" + std::to_string(::getpid()) + ".ckpt"))
+            .string();
+  std::remove(path.c_str());
+  options.checkpoint_path = path;
+  options.resume = true; // no file yet: starts afresh
+  struct Killed {
+  };
+  {
+    train::Trainer first(options);
+    first.addTrainingSequence(seq);
+    first.addValidationSequence(seq);
+    core::WeightNetwork<float> net = initialNetwork(first);
+    EXPECT_THROW(first.train(net,
+                             [](const train::EpochRecord& r) {
+                               if (r.epoch == 1)
+                                 throw Killed{};
+                             }),
+                 Killed);
+  }
+  const train::TrainingCheckpoint saved = train::loadCheckpoint(path);
+  ASSERT_EQ(saved.history.size(), 2u) << "epochs 0 and 1 were finished";
+  EXPECT_GT(saved.adam_steps, 0);
+
+  train::Trainer second(options);
+  second.addTrainingSequence(seq);
+  second.addValidationSequence(seq);
+  core::WeightNetwork<float> resumed = initialNetwork(second);
+  int restored = 0;
+  const auto history = second.train(
+      resumed, [&restored](const train::EpochRecord& r) { restored += r.restored; });
+  EXPECT_EQ(restored, 2);
+  EXPECT_TRUE(resumed.getParameters() == expected.getParameters())
+      << "max difference "
+      << (resumed.getParameters() - expected.getParameters()).cwiseAbs().maxCoeff();
+  ASSERT_EQ(history.size(), expected_history.size());
+  for (std::size_t e = 0; e < history.size(); ++e) {
+    EXPECT_EQ(history[e].epoch, expected_history[e].epoch);
+    EXPECT_EQ(history[e].train_loss, expected_history[e].train_loss) << e;
+    EXPECT_EQ(history[e].validation.loss, expected_history[e].validation.loss) << e;
+    EXPECT_EQ(history[e].learning_rate, expected_history[e].learning_rate) << e;
+    EXPECT_EQ(history[e].best, expected_history[e].best) << e;
+  }
+  const train::TrainingCheckpoint last = train::loadCheckpoint(path);
+  EXPECT_EQ(last.history.size(), 4u);
+
+  // Another run's options: refused.
+  train::TrainerOptions other = options;
+  other.seed += 1;
+  train::Trainer wrong(other);
+  wrong.addTrainingSequence(seq);
+  wrong.addValidationSequence(seq);
+  core::WeightNetwork<float> net = initialNetwork(wrong);
+  try {
+    wrong.train(net);
+    ADD_FAILURE() << "resumed another run's checkpoint";
+  } catch (const train::CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("another training run"), std::string::npos)
+        << e.what();
+  }
+
+  // Damaged files: one flipped byte, a truncation.
+  std::vector<std::uint8_t> bytes = train::writeCheckpointToBuffer(last);
+  bytes[bytes.size() / 2] ^= 0x10;
+  EXPECT_THROW(train::readCheckpointFromBuffer(bytes.data(), bytes.size(), "flipped"),
+               train::CheckpointError);
+  bytes = train::writeCheckpointToBuffer(last);
+  for (const std::size_t size : { std::size_t(0), std::size_t(31), bytes.size() - 1 })
+    EXPECT_THROW(train::readCheckpointFromBuffer(bytes.data(), size, "cut"),
+                 train::CheckpointError)
+        << size;
+  const train::TrainingCheckpoint again
+      = train::readCheckpointFromBuffer(bytes.data(), bytes.size(), "whole");
+  EXPECT_TRUE(again.parameters == last.parameters);
+  EXPECT_EQ(again.rng_state, last.rng_state);
+  std::remove(path.c_str());
+  EXPECT_THROW(train::loadCheckpoint(path), train::CheckpointError);
 }
 
 // validate() runs the odometry pipeline with cached features; it must give exactly what

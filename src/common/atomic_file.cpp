@@ -25,8 +25,8 @@ moveIntoPlace(const std::string& tmp, const std::string& path)
   if (ec) {
     std::error_code ignored;
     std::filesystem::remove(tmp, ignored);
-    throw FileWriteError(path,
-                         "cannot move the written file into place (" + ec.message() + ")");
+    throw FileWriteError(
+        path, "cannot move the written file into place (" + ec.message() + ")");
   }
 }
 
@@ -82,8 +82,8 @@ AtomicOutputFile::AtomicOutputFile(const std::string& path, bool binary)
                   binary ? std::ios::binary | std::ios::trunc | std::ios::out
                          : std::ios::trunc | std::ios::out);
   if (!impl_->out)
-    throw FileWriteError(path,
-                         std::string("cannot create the file (") + std::strerror(errno) + ")");
+    throw FileWriteError(
+        path, std::string("cannot create the file (") + std::strerror(errno) + ")");
 }
 
 AtomicOutputFile::~AtomicOutputFile()

@@ -12,6 +12,9 @@
 #include <pcl_wgicp/odometry/odometry.h>
 #include <pcl_wgicp/wgicp.h>
 
+#include <pcl_wgicp/core/model_io.h>
+#include <pcl_wgicp/train/checkpoint.h>
+
 #include "trainer_impl.h"
 
 #include <pcl/console/print.h>
@@ -19,8 +22,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 namespace pcl_wgicp
 {
@@ -118,6 +124,8 @@ Trainer::Trainer(const TrainerOptions& options) : impl_(new Impl), options_(opti
   for (const int s : options_.frame_steps)
     if (s < 1)
       throw std::invalid_argument("TrainerOptions: frame steps must be >= 1");
+  if (options_.resume && options_.checkpoint_path.empty())
+    throw std::invalid_argument("TrainerOptions: resume needs a checkpoint_path");
   if (options_.rejection_ratios.empty())
     throw std::invalid_argument(
         "TrainerOptions: at least one rejection ratio (0 = soft only)");
@@ -155,6 +163,40 @@ allPairs(const std::vector<std::shared_ptr<const Sequence>>& sequences,
            ++t)
         pairs.push_back({ s, t, t + static_cast<std::size_t>(step) });
   return pairs;
+}
+
+/** Everything that decides a run's result (threads, epochs, max_minutes and the
+ * checkpoint settings aside), hashed: a checkpoint is resumed only by its own run. */
+std::uint64_t
+runFingerprint(const TrainerOptions& o,
+               const std::vector<PairIndex>& pairs,
+               std::size_t validation_sequences,
+               const core::WeightNetwork<float>& network)
+{
+  std::ostringstream s;
+  s << std::hexfloat << o.seed << ' ' << o.pairs_per_epoch << ' ' << o.batch_size << ' '
+    << o.learning_rate << ' ' << o.gradient_clip << ' ' << o.patience << ' '
+    << o.decay_patience << ' ' << o.k_neighbours << ' ' << o.soft_correspondences << ' '
+    << o.soft_scale << ' ' << o.max_correspondence_distance << ' ' << o.max_iterations
+    << ' ' << o.epsilon << ' ' << o.max_loss << ' ' << o.augment << ' '
+    << o.yaw_range_deg << ' ' << o.dropout << ' ' << o.range_noise << ' '
+    << o.identity_guess_probability << " |";
+  for (const int step : o.frame_steps)
+    s << ' ' << step;
+  s << " |";
+  for (const double r : o.rejection_ratios)
+    s << ' ' << r;
+  s << " | " << validation_sequences << " |";
+  for (const PairIndex& p : pairs)
+    s << ' ' << p.sequence << ':' << p.target << ':' << p.source;
+  const core::NetworkArchitecture& arch = network.getArchitecture();
+  s << " | " << arch.input_dim;
+  for (const auto* v :
+       { &network.getParameters(), &network.getInputMean(), &network.getInputStd() })
+    for (Eigen::Index i = 0; i < v->size(); ++i)
+      s << ' ' << (*v)(i);
+  const std::string text = s.str();
+  return core::fnv1a64(reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
 }
 
 } // namespace
@@ -306,29 +348,109 @@ Trainer::train(core::WeightNetwork<float>& network,
     throw std::runtime_error(
         "Trainer::train: no training pairs (sequences too short?)");
   }
+  const std::uint64_t fingerprint
+      = runFingerprint(options_, pairs, impl_->validation.size(), network);
   core::AdamOptions adam_options;
   adam_options.learning_rate = options_.learning_rate;
   core::AdamOptimizer<float> adam(network.getParameters().size(), adam_options);
 
   std::vector<EpochRecord> history;
-  EpochRecord initial;
-  initial.validation = validate(&network);
-  initial.best = true;
-  initial.learning_rate = options_.learning_rate;
-  initial.seconds = elapsed();
-  history.push_back(initial);
-  if (on_epoch)
-    on_epoch(initial);
-  double best = impl_->validation.empty() ? std::numeric_limits<double>::infinity()
-                                          : initial.validation.loss;
+  double best
+      = impl_->validation.empty() ? std::numeric_limits<double>::infinity() : 0.0;
   Eigen::VectorXf best_parameters = network.getParameters();
   int since_best = 0;
+  std::size_t cursor = pairs.size(); // reshuffle at the first draw
+  double seconds_before = 0.0;       // of the run before a resume
+  const auto saveState = [&](bool finished) {
+    if (options_.checkpoint_path.empty())
+      return;
+    TrainingCheckpoint c;
+    c.fingerprint = fingerprint;
+    c.finished = finished;
+    c.since_best = since_best;
+    c.best_loss = best;
+    c.history = history;
+    c.parameters = network.getParameters();
+    c.best_parameters = best_parameters;
+    c.adam_first_moment = adam.getFirstMoment();
+    c.adam_second_moment = adam.getSecondMoment();
+    c.adam_steps = adam.getStepCount();
+    c.learning_rate = adam.getOptions().learning_rate;
+    std::ostringstream rng_state;
+    rng_state << rng;
+    c.rng_state = rng_state.str();
+    c.pairs = pairs;
+    c.cursor = cursor;
+    saveCheckpoint(c, options_.checkpoint_path);
+  };
+
+  const bool resuming
+      = options_.resume && std::filesystem::exists(options_.checkpoint_path);
+  if (resuming) {
+    const std::string& path = options_.checkpoint_path;
+    TrainingCheckpoint c = loadCheckpoint(path);
+    std::vector<PairIndex> sorted = c.pairs, expected = pairs;
+    const auto order = [](const PairIndex& a, const PairIndex& b) {
+      return std::tie(a.sequence, a.target, a.source)
+             < std::tie(b.sequence, b.target, b.source);
+    };
+    std::sort(sorted.begin(), sorted.end(), order);
+    std::sort(expected.begin(), expected.end(), order);
+    const auto same = [](const PairIndex& a, const PairIndex& b) {
+      return a.sequence == b.sequence && a.target == b.target && a.source == b.source;
+    };
+    if (c.fingerprint != fingerprint
+        || c.parameters.size() != network.getParameters().size()
+        || !std::equal(
+            sorted.begin(), sorted.end(), expected.begin(), expected.end(), same))
+      throw CheckpointError(path
+                            + ": the checkpoint belongs to another training run (other "
+                              "options, data or initial network)");
+    std::istringstream rng_state(c.rng_state);
+    rng_state >> rng;
+    if (!rng_state)
+      throw CheckpointError(path
+                            + ": not a valid training checkpoint: the random "
+                              "generator's state");
+    network.setParameters(c.parameters);
+    adam.setState(c.adam_first_moment, c.adam_second_moment, c.adam_steps);
+    core::AdamOptions restored = adam.getOptions();
+    restored.learning_rate = c.learning_rate;
+    adam.setOptions(restored);
+    best = c.best_loss;
+    best_parameters = c.best_parameters;
+    since_best = c.since_best;
+    pairs = std::move(c.pairs);
+    cursor = static_cast<std::size_t>(c.cursor);
+    history = std::move(c.history);
+    seconds_before = history.back().seconds;
+    for (EpochRecord& r : history) {
+      r.restored = true;
+      if (on_epoch)
+        on_epoch(r);
+    }
+    if (c.finished) {
+      network.setParameters(best_parameters);
+      return history;
+    }
+  } else {
+    EpochRecord initial;
+    initial.validation = validate(&network);
+    initial.best = true;
+    initial.learning_rate = options_.learning_rate;
+    initial.seconds = elapsed();
+    history.push_back(initial);
+    if (!impl_->validation.empty())
+      best = initial.validation.loss;
+    saveState(false);
+    if (on_epoch)
+      on_epoch(initial);
+  }
 
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   const int per_epoch = options_.pairs_per_epoch > 0 ? options_.pairs_per_epoch
                                                      : static_cast<int>(pairs.size());
-  std::size_t cursor = pairs.size(); // reshuffle at the first draw
-  for (int epoch = 1; epoch <= options_.epochs; ++epoch) {
+  for (int epoch = history.back().epoch + 1; epoch <= options_.epochs; ++epoch) {
     EpochRecord record;
     record.epoch = epoch;
     Eigen::VectorXf batch = Eigen::VectorXf::Zero(network.getParameters().size());
@@ -396,7 +518,7 @@ Trainer::train(core::WeightNetwork<float>& network,
     step();
     record.train_loss = record.train_pairs ? loss_sum / record.train_pairs : 0.0;
     record.validation = validate(&network);
-    record.seconds = elapsed();
+    record.seconds = seconds_before + elapsed();
     if (impl_->validation.empty() || record.validation.loss < best) {
       best = impl_->validation.empty() ? best : record.validation.loss;
       best_parameters = network.getParameters();
@@ -412,9 +534,12 @@ Trainer::train(core::WeightNetwork<float>& network,
     }
     record.learning_rate = adam.getOptions().learning_rate;
     history.push_back(record);
+    const bool stop_early
+        = since_best >= options_.patience && !impl_->validation.empty();
+    saveState(stop_early);
     if (on_epoch)
       on_epoch(record);
-    if (since_best >= options_.patience && !impl_->validation.empty())
+    if (stop_early)
       break;
     if (options_.max_minutes > 0.0 && elapsed() > 60.0 * options_.max_minutes)
       break;

@@ -76,6 +76,15 @@ struct TrainerOptions {
   double identity_guess_probability = 0.3; ///< else constant velocity
   // --- compute ---
   int threads = 0; ///< 0 = all cores; results do not depend on it
+  // --- checkpoints (train/checkpoint.h) ---
+  /** \brief When set, the whole training state is written here after every epoch
+   * (through a temporary name, so a killed run never leaves half a file). */
+  std::string checkpoint_path;
+  /** \brief Continue from checkpoint_path when that file exists: the run ends with
+   * exactly the model of an uninterrupted run. The checkpoint must come from the same
+   * options (threads, epochs and max_minutes aside), data and initial network, else
+   * train() throws CheckpointError. Requires checkpoint_path. */
+  bool resume = false;
 };
 
 /** \brief Outcome of one pair. */
@@ -111,6 +120,9 @@ struct EpochRecord {
   bool best = false;          ///< the best validation so far (parameters kept)
   double learning_rate = 0.0; ///< Adam's step size after this epoch
   double seconds = 0.0;       ///< wall time since the start of training
+  /** \brief Read back from a checkpoint by a resumed run (train() passes these
+   * records to on_epoch before it trains on). */
+  bool restored = false;
 };
 
 /** \brief A training pair: frames target and source = target + step of a sequence. */
@@ -174,7 +186,10 @@ public:
    * \param[in] on_epoch called after each epoch (logging), may be empty
    * \param[in] on_pair called after each pair with (done, of, running mean loss), may
    * be empty \return one record per epoch; record 0 is the untrained network's
-   * validation */
+   * validation. With options().checkpoint_path set, the state is saved after every
+   * epoch; with resume, a run continues from it (\throws train::CheckpointError for a
+   * damaged checkpoint or one of another run). max_minutes limits each call (a resumed
+   * run gets its budget anew), the records' seconds count the whole run. */
   std::vector<EpochRecord>
   train(core::WeightNetwork<float>& network,
         const std::function<void(const EpochRecord&)>& on_epoch = {},
