@@ -42,8 +42,8 @@ struct TrainingCheckpoint {
   /** \brief The run it belongs to: options, data and network (Trainer computes it);
    * a resume with anything else is refused. */
   std::uint64_t fingerprint = 0;
-  bool finished = false;   ///< early stopping ended the run
-  int since_best = 0;      ///< epochs since the best validation
+  bool finished = false; ///< early stopping ended the run
+  int since_best = 0;    ///< epochs since the best validation
   double best_loss = std::numeric_limits<double>::infinity(); ///< best validation loss
   std::vector<EpochRecord> history;   ///< every epoch so far; back() is the last one
   Eigen::VectorXf parameters;         ///< the network's parameters now
