@@ -21,6 +21,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -102,7 +103,7 @@ BM_LongRunMemory(benchmark::State& state)
   double rss_100 = 0.0, peak_100 = 0.0, rss_end = 0.0, peak_end = 0.0, ms = 0.0;
   double heap_100 = 0.0, heap_end = 0.0;
   const bool trace = std::getenv("PCL_WGICP_BENCH_TRACE") != nullptr;
-  std::size_t failed = 0;
+  std::size_t failed = 0, points_100 = 0, points_max = 0;
   for (auto _ : state) {
     LidarSimulatorParameters p;
     p.seed = 11;
@@ -120,11 +121,15 @@ BM_LongRunMemory(benchmark::State& state)
     for (std::size_t i = 0; i < frames; ++i) {
       const auto scan = sim.simulateFrame(lap ? i % kLapFrames : i).cloud;
       const auto start = std::chrono::steady_clock::now();
-      if (!simulator_only)
-        failed += odometry.addFrame(scan).converged ? 0 : 1;
-      seconds
-          += std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-                 .count();
+      if (!simulator_only) {
+        const odometry::FrameRecord& record = odometry.addFrame(scan);
+        failed += record.converged ? 0 : 1;
+        points_max = std::max(points_max, record.points);
+        if (i < 100)
+          points_100 = points_max;
+      }
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+                     .count();
       if (trace && (i + 1) % 100 == 0)
         std::fprintf(stderr,
                      "frame %zu: resident %.1f MiB, peak %.1f MiB, heap %.1f MiB\n",
@@ -154,6 +159,9 @@ BM_LongRunMemory(benchmark::State& state)
   state.counters["heap_end"] = heap_end;
   state.counters["ms_per_frame"] = ms;
   state.counters["not_converged"] = static_cast<double>(failed);
+  // The largest downsampled scan of the first 100 frames and of the whole run.
+  state.counters["points_100"] = static_cast<double>(points_100);
+  state.counters["points_max"] = static_cast<double>(points_max);
 }
 BENCHMARK(BM_LongRunMemory)
     ->ArgNames({ "frames", "lap", "pipeline" })

@@ -1,10 +1,9 @@
 #include <pcl_wgicp/core/model_io.h>
 
 #include <pcl_wgicp/common/atomic_file.h>
+#include <pcl_wgicp/common/little_endian.h>
 
 #include "model_format.h"
-
-#include <cstring>
 
 namespace pcl_wgicp
 {
@@ -16,38 +15,15 @@ using namespace format;
 namespace
 {
 
-/** Little-endian writer. */
-class Writer
+/** The model file's writer: u32-length-prefixed strings on top of the common one. */
+class Writer : public common::LittleEndianWriter
 {
 public:
-  void u32(std::uint32_t v)
-  {
-    for (int i = 0; i < 4; ++i)
-      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
-  void u64(std::uint64_t v)
-  {
-    for (int i = 0; i < 8; ++i)
-      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
-  void f64(double v)
-  {
-    std::uint64_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    u64(bits);
-  }
   void string(const std::string& s)
   {
     u32(static_cast<std::uint32_t>(s.size()));
-    bytes_.insert(bytes_.end(), s.begin(), s.end());
+    raw(s);
   }
-  std::vector<std::uint8_t>& bytes()
-  {
-    return bytes_;
-  }
-
-private:
-  std::vector<std::uint8_t> bytes_;
 };
 
 } // namespace
@@ -113,14 +89,10 @@ writeModelToBuffer(const Model& model)
 
   w.string(model.description);
 
-  std::vector<std::uint8_t>& bytes = w.bytes();
-  const std::uint64_t payload = bytes.size() - kModelHeaderSize;
-  const std::uint64_t checksum = fnv1a64(bytes.data() + kModelHeaderSize, payload);
-  for (int i = 0; i < 8; ++i) {
-    bytes[16 + i] = static_cast<std::uint8_t>(payload >> (8 * i));
-    bytes[24 + i] = static_cast<std::uint8_t>(checksum >> (8 * i));
-  }
-  return std::move(bytes);
+  const std::uint64_t payload = w.bytes().size() - kModelHeaderSize;
+  w.patchU64(16, payload);
+  w.patchU64(24, fnv1a64(w.bytes().data() + kModelHeaderSize, payload));
+  return std::move(w.bytes());
 }
 
 void

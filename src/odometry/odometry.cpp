@@ -458,6 +458,14 @@ Odometry<PointT, Scalar>::updateLocalMap(const Frame& frame,
       weights.push_back(weight);
   };
   common::VoxelCentroids voxels(options_.voxel_size > 0.0 ? options_.voxel_size : 1.0);
+  if (options_.voxel_size <= 0.0) { // every point of every keyframe goes into the map
+    std::size_t total = 0;
+    for (const auto& k : keyframes)
+      total += k.cloud->size();
+    map->reserve(total);
+    if (weighted)
+      weights.reserve(total);
+  }
   for (const auto& k : keyframes) {
     const Eigen::Matrix3d R = k.pose.template topLeftCorner<3, 3>();
     const Eigen::Vector3d tr = k.pose.template topRightCorner<3, 1>();
@@ -474,7 +482,13 @@ Odometry<PointT, Scalar>::updateLocalMap(const Frame& frame,
         append(q, intensity, weight);
     }
   }
-  for (const auto& c : voxels.centroids())
+  // Sized once: growing a map of ~10^5 points by doubling left a transient of twice its
+  // size at every keyframe (docs/RELIABILITY.md §7).
+  const std::vector<common::VoxelCentroids::Centroid> centroids = voxels.centroids();
+  map->reserve(map->size() + centroids.size());
+  if (weighted)
+    weights.reserve(weights.size() + centroids.size());
+  for (const auto& c : centroids)
     append(c.position, c.intensity, c.weight);
   impl_->map = map;
   if (impl_->pcl_gicp) {

@@ -250,6 +250,11 @@ RayCaster::scan(const Eigen::Matrix4d& pose,
   // Beams in parallel; every ray draws its own random numbers, so the scan does not
   // depend on the thread count.
   common::parallelFor(num_beams, common::resolveThreadCount(0), [&](int beam) {
+    // At most one point a column: one allocation per beam, not a dozen regrowths in
+    // each thread's heap per frame (which fragmented memory over long runs).
+    beam_points[beam].reserve(static_cast<std::size_t>(num_columns));
+    beam_labels[beam].reserve(static_cast<std::size_t>(num_columns));
+    beam_times[beam].reserve(static_cast<std::size_t>(num_columns));
     const double el = elevations_[beam];
     const double ce = std::cos(el), se = std::sin(el);
     for (int col = 0; col < num_columns; ++col) {
@@ -326,6 +331,12 @@ RayCaster::scan(const Eigen::Matrix4d& pose,
 
   SimulatedFrame out;
   out.cloud.reset(new pcl::PointCloud<pcl::PointXYZI>);
+  std::size_t total = 0;
+  for (const auto& points : beam_points)
+    total += points.size();
+  out.cloud->reserve(total);
+  out.labels.reserve(total);
+  out.times.reserve(total);
   for (int beam = 0; beam < num_beams; ++beam) {
     out.cloud->insert(
         out.cloud->end(), beam_points[beam].begin(), beam_points[beam].end());

@@ -2,6 +2,7 @@
 #include <pcl_wgicp/train/checkpoint.h>
 
 #include <pcl_wgicp/common/atomic_file.h>
+#include <pcl_wgicp/common/little_endian.h>
 #include <pcl_wgicp/core/model_io.h>
 
 #include <cmath>
@@ -20,43 +21,25 @@ namespace
 constexpr char kMagic[8] = { 'W', 'G', 'I', 'C', 'P', 'C', 'K', 'P' };
 constexpr std::size_t kHeaderSize = 32;
 
-/** Little-endian bytes of a checkpoint's payload. */
-class PayloadWriter
+/** A checkpoint's payload: u64-length-prefixed text and float vectors. */
+class PayloadWriter : public common::LittleEndianWriter
 {
 public:
-  void u64(std::uint64_t v)
-  {
-    for (int i = 0; i < 8; ++i)
-      bytes.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-  }
   void i64(std::int64_t v)
   {
     u64(static_cast<std::uint64_t>(v));
   }
-  void f64(double v)
-  {
-    std::uint64_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    u64(bits);
-  }
   void text(const std::string& s)
   {
     u64(s.size());
-    bytes.insert(bytes.end(), s.begin(), s.end());
+    raw(s);
   }
   void vector(const Eigen::VectorXf& v)
   {
     u64(static_cast<std::uint64_t>(v.size()));
-    for (Eigen::Index i = 0; i < v.size(); ++i) {
-      std::uint32_t bits;
-      const float f = v(i);
-      std::memcpy(&bits, &f, sizeof bits);
-      for (int b = 0; b < 4; ++b)
-        bytes.push_back(static_cast<std::uint8_t>(bits >> (8 * b)));
-    }
+    for (Eigen::Index i = 0; i < v.size(); ++i)
+      f32(v(i));
   }
-
-  std::vector<std::uint8_t> bytes;
 };
 
 /** Bounds-checked reading of a payload; every problem is one CheckpointError. */
@@ -228,18 +211,15 @@ writeCheckpointToBuffer(const TrainingCheckpoint& c)
   }
   w.u64(c.cursor);
 
-  std::vector<std::uint8_t> file(kHeaderSize);
-  std::memcpy(file.data(), kMagic, sizeof kMagic);
-  const std::uint64_t payload = w.bytes.size();
-  const std::uint64_t checksum = core::fnv1a64(w.bytes.data(), w.bytes.size());
-  for (int i = 0; i < 4; ++i)
-    file[8 + i] = static_cast<std::uint8_t>(kCheckpointFormatVersion >> (8 * i));
-  for (int i = 0; i < 8; ++i) {
-    file[16 + i] = static_cast<std::uint8_t>(payload >> (8 * i));
-    file[24 + i] = static_cast<std::uint8_t>(checksum >> (8 * i));
-  }
-  file.insert(file.end(), w.bytes.begin(), w.bytes.end());
-  return file;
+  const std::vector<std::uint8_t>& payload = w.bytes();
+  common::LittleEndianWriter file;
+  file.raw(std::string(kMagic, sizeof kMagic));
+  file.u32(kCheckpointFormatVersion);
+  file.u32(0); // reserved
+  file.u64(payload.size());
+  file.u64(core::fnv1a64(payload.data(), payload.size()));
+  file.bytes().insert(file.bytes().end(), payload.begin(), payload.end());
+  return std::move(file.bytes());
 }
 
 TrainingCheckpoint
