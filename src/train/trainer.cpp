@@ -5,15 +5,14 @@
 #include <pcl_wgicp/common/console_level.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/core/angles.h>
+#include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/se3.h>
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/odometry/odometry.h>
-#include <pcl_wgicp/wgicp.h>
-
-#include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/train/checkpoint.h>
+#include <pcl_wgicp/wgicp.h>
 
 #include "trainer_impl.h"
 
