@@ -19,8 +19,6 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <Eigen/Geometry>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -74,17 +72,8 @@ constexpr double kLapRadius = 30.0; // metres: 1.9 m a frame
 PoseVector
 lapPath()
 {
-  PoseVector path;
-  for (std::size_t i = 0; i < kLapFrames; ++i) {
-    const double a = 2.0 * M_PI * static_cast<double>(i) / kLapFrames;
-    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>()
-        = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    T(0, 3) = kLapRadius * std::sin(a);
-    T(1, 3) = kLapRadius * (1.0 - std::cos(a));
-    path.push_back(T);
-  }
-  return path;
+  return LidarSimulator::circlePath(
+      kLapFrames, kLapRadius, 2.0 * M_PI * kLapRadius / kLapFrames);
 }
 
 /** Args: frames; scene 0 = the built-in road (1.6 km for 2,000 frames: every scan is

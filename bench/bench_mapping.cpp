@@ -39,19 +39,9 @@ const Loop&
 loop()
 {
   static const Loop l = [] {
-    PoseVector path;
-    for (std::size_t i = 0; i < kFrames; ++i) {
-      const double a = static_cast<double>(i) * kStep / kRadius;
-      Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-      T.topLeftCorner<3, 3>()
-          = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-      T(0, 3) = kRadius * std::sin(a);
-      T(1, 3) = kRadius * (1.0 - std::cos(a));
-      path.push_back(T);
-    }
     LidarSimulatorParameters p; // full resolution: 64 beams x 2118 columns
     p.seed = 7;
-    const LidarSimulator sim(path, p);
+    const LidarSimulator sim(LidarSimulator::circlePath(kFrames, kRadius, kStep), p);
     Loop out;
     const Eigen::Matrix4d first_inverse = sim.getPoses().front().inverse();
     for (std::size_t i = 0; i < sim.size(); ++i) {

@@ -88,6 +88,10 @@ public:
   {
     return (path_ / name).string();
   }
+  const std::filesystem::path& path() const
+  {
+    return path_;
+  }
 
 private:
   std::filesystem::path path_;

@@ -1,5 +1,7 @@
 // Output files are never half-written (common/atomic_file.h): the helpers, the
 // library's writers that use them, and a writer killed in the middle of a file.
+#include "example_runner.h"
+
 #include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/io/kitti_poses.h>
 #include <pcl_wgicp/io/plot_canvas.h>
@@ -33,37 +35,17 @@ namespace fs = std::filesystem;
 namespace
 {
 
-/** A fresh folder under the temporary directory, removed at the end of the test. */
-struct Folder {
-  fs::path path;
+using pcl_wgicp_test::TempDir;
 
-  explicit Folder(const std::string& name)
-      : path(fs::temp_directory_path()
-             / ("pcl_wgicp_atomic_" + name + "_" + std::to_string(::getpid())))
-  {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~Folder()
-  {
-    std::error_code ignored;
-    fs::remove_all(path, ignored);
-  }
-
-  std::string operator/(const std::string& name) const
-  {
-    return (path / name).string();
-  }
-
-  /** Names of the files in the folder. */
-  std::vector<std::string> files() const
-  {
-    std::vector<std::string> names;
-    for (const auto& entry : fs::directory_iterator(path))
-      names.push_back(entry.path().filename().string());
-    return names;
-  }
-};
+/** Names of the files in a folder. */
+std::vector<std::string>
+filesIn(const TempDir& dir)
+{
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir.path()))
+    names.push_back(entry.path().filename().string());
+  return names;
+}
 
 std::string
 contents(const std::string& path)
@@ -84,7 +66,7 @@ writePlain(const std::string& path, const std::string& text)
 
 TEST(AtomicFile, WritesTheFileAndLeavesNoTemporary)
 {
-  const Folder dir("writes");
+  const TempDir dir;
   const std::string path = dir / "out.txt";
   common::writeStreamAtomically(path, [](std::ostream& out) { out << "first\n"; });
   EXPECT_EQ(contents(path), "first\n");
@@ -97,7 +79,7 @@ TEST(AtomicFile, WritesTheFileAndLeavesNoTemporary)
     return true;
   });
   EXPECT_EQ(contents(path), "second\n");
-  EXPECT_EQ(dir.files(), std::vector<std::string>{ "out.txt" });
+  EXPECT_EQ(filesIn(dir), std::vector<std::string>{ "out.txt" });
   // Two temporaries for the same name never collide.
   EXPECT_NE(common::temporarySibling(path), common::temporarySibling(path));
   EXPECT_EQ(common::temporarySibling(path).rfind(path + ".tmp-", 0), 0u);
@@ -105,7 +87,7 @@ TEST(AtomicFile, WritesTheFileAndLeavesNoTemporary)
 
 TEST(AtomicFile, AFailedWriteKeepsThePreviousFile)
 {
-  const Folder dir("fails");
+  const TempDir dir;
   const std::string path = dir / "out.txt";
   writePlain(path, "previous");
   // The writer throws halfway: its exception passes, the old file stays.
@@ -134,12 +116,12 @@ TEST(AtomicFile, AFailedWriteKeepsThePreviousFile)
     file.stream() << "never committed";
   }
   EXPECT_EQ(contents(path), "previous");
-  EXPECT_EQ(dir.files(), std::vector<std::string>{ "out.txt" });
+  EXPECT_EQ(filesIn(dir), std::vector<std::string>{ "out.txt" });
 }
 
 TEST(AtomicFile, AMissingFolderIsAOneLineError)
 {
-  const Folder dir("missing");
+  const TempDir dir;
   const std::string path = dir / "no/such/folder/out.txt";
   try {
     common::AtomicOutputFile file(path);
@@ -158,7 +140,7 @@ TEST(AtomicFile, AMissingFolderIsAOneLineError)
 // pose) and a picture that is never finished leave the previous file.
 TEST(AtomicFile, LibraryWritersNeverLeaveAHalfFile)
 {
-  const Folder dir("writers");
+  const TempDir dir;
   const std::string tum = dir / "poses.tum";
   io::Poses poses(3, Eigen::Matrix4d::Identity());
   io::saveTumPoses(tum, poses, { 0.0, 0.1, 0.2 });
@@ -185,14 +167,14 @@ TEST(AtomicFile, LibraryWritersNeverLeaveAHalfFile)
     canvas.finish();
     EXPECT_GT(fs::file_size(picture), 0u) << name;
   }
-  EXPECT_EQ(dir.files().size(), 4u) << "no temporaries left";
+  EXPECT_EQ(filesIn(dir).size(), 4u) << "no temporaries left";
 }
 
 // A program killed while it writes leaves the previous file under the final name; only
 // a temporary sibling remains.
 TEST(AtomicFile, AWriterKilledMidFileLeavesThePreviousFile)
 {
-  const Folder dir("killed");
+  const TempDir dir;
   const std::string path = dir / "big.bin";
   writePlain(path, "previous");
   const pid_t child = ::fork();
@@ -210,7 +192,7 @@ TEST(AtomicFile, AWriterKilledMidFileLeavesThePreviousFile)
   std::uintmax_t written = 0;
   for (int i = 0; i < 2000 && written < (4u << 20); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    for (const auto& entry : fs::directory_iterator(dir.path))
+    for (const auto& entry : fs::directory_iterator(dir.path()))
       if (entry.path().filename().string() != "big.bin")
         written = entry.file_size();
   }
@@ -220,7 +202,7 @@ TEST(AtomicFile, AWriterKilledMidFileLeavesThePreviousFile)
   ASSERT_TRUE(WIFSIGNALED(status));
   EXPECT_GE(written, 4u << 20) << "the child wrote part of the file before it died";
   EXPECT_EQ(contents(path), "previous");
-  EXPECT_EQ(dir.files().size(), 2u) << "the final file and the stale temporary";
+  EXPECT_EQ(filesIn(dir).size(), 2u) << "the final file and the stale temporary";
 }
 
 } // namespace test_atomic_file

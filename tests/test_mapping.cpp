@@ -43,22 +43,13 @@ constexpr std::size_t kFrames = 120;
 // One lap is 2 pi 30 / 2 = 94.2 frames: frames 95-119 drive over frames 1-25 again.
 constexpr double kLapFrames = 2.0 * M_PI * kRadius / kStep;
 
-/** The ego path: counter-clockwise around a circle, starting at the origin heading +x.
+/** The ego path: counter-clockwise around the circle, starting at the origin heading
+ * +x.
  */
 PoseVector
 circlePath(std::size_t n)
 {
-  PoseVector path;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = static_cast<double>(i) * kStep / kRadius;
-    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>()
-        = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    T(0, 3) = kRadius * std::sin(a);
-    T(1, 3) = kRadius * (1.0 - std::cos(a));
-    path.push_back(T);
-  }
-  return path;
+  return LidarSimulator::circlePath(n, kRadius, kStep);
 }
 
 struct Loop {

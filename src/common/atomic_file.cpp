@@ -16,20 +16,6 @@ namespace common
 namespace
 {
 
-/** Rename tmp onto path, or remove tmp and throw. */
-void
-moveIntoPlace(const std::string& tmp, const std::string& path)
-{
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw FileWriteError(
-        path, "cannot move the written file into place (" + ec.message() + ")");
-  }
-}
-
 void
 removeQuietly(const std::string& tmp)
 {
@@ -38,6 +24,18 @@ removeQuietly(const std::string& tmp)
 }
 
 } // namespace
+
+void
+moveIntoPlace(const std::string& tmp, const std::string& path)
+{
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    removeQuietly(tmp);
+    throw FileWriteError(
+        path, "cannot move the written file into place (" + ec.message() + ")");
+  }
+}
 
 std::string
 temporarySibling(const std::string& path)

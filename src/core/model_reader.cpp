@@ -1,5 +1,7 @@
 #include <pcl_wgicp/core/model_io.h>
 
+#include <pcl_wgicp/common/little_endian.h>
+
 #include "model_format.h"
 
 #include <cerrno>
@@ -58,29 +60,22 @@ public:
   std::uint32_t u32(const std::string& what)
   {
     need(4, what);
-    std::uint32_t v = 0;
-    for (int i = 0; i < 4; ++i)
-      v |= static_cast<std::uint32_t>(data_[pos_ + i]) << (8 * i);
     pos_ += 4;
-    return v;
+    return common::loadU32(data_ + pos_ - 4);
   }
 
   std::uint64_t u64(const std::string& what)
   {
     need(8, what);
-    std::uint64_t v = 0;
-    for (int i = 0; i < 8; ++i)
-      v |= static_cast<std::uint64_t>(data_[pos_ + i]) << (8 * i);
     pos_ += 8;
-    return v;
+    return common::loadU64(data_ + pos_ - 8);
   }
 
   double f64(const std::string& what)
   {
-    const std::uint64_t bits = u64(what);
-    double v;
-    std::memcpy(&v, &bits, sizeof v);
-    return v;
+    need(8, what);
+    pos_ += 8;
+    return common::loadF64(data_ + pos_ - 8);
   }
 
   /** A u32 that must lie in [lo, hi]. */

@@ -305,12 +305,10 @@ Canvas::finish()
     throw PlotError(impl_->path + ": cannot write the picture ("
                     + cairo_status_to_string(status) + ")");
   }
-  std::error_code ec;
-  std::filesystem::rename(impl_->tmp, impl_->path, ec);
-  if (ec) {
-    impl_->removeTemporary();
-    throw PlotError(impl_->path + ": cannot move the picture into place ("
-                    + ec.message() + ")");
+  try {
+    common::moveIntoPlace(impl_->tmp, impl_->path);
+  } catch (const common::FileWriteError& e) {
+    throw PlotError(e.what());
   }
 }
 

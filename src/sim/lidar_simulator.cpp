@@ -154,6 +154,22 @@ LidarSimulator::builtinPath(std::size_t n)
   return poses;
 }
 
+PoseVector
+LidarSimulator::circlePath(std::size_t n, double radius, double step)
+{
+  PoseVector poses;
+  poses.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = static_cast<double>(i) * step / radius;
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    T.topLeftCorner<3, 3>() = rotZ(a);
+    T(0, 3) = radius * std::sin(a);
+    T(1, 3) = radius * (1.0 - std::cos(a));
+    poses.push_back(T);
+  }
+  return poses;
+}
+
 std::size_t
 LidarSimulator::size() const
 {

@@ -64,11 +64,8 @@ public:
   std::uint64_t u64()
   {
     need(8);
-    std::uint64_t v = 0;
-    for (int i = 0; i < 8; ++i)
-      v |= static_cast<std::uint64_t>(data_[offset_ + i]) << (8 * i);
     offset_ += 8;
-    return v;
+    return common::loadU64(data_ + offset_ - 8);
   }
   std::int64_t i64()
   {
@@ -83,10 +80,9 @@ public:
   }
   double f64()
   {
-    const std::uint64_t bits = u64();
-    double v;
-    std::memcpy(&v, &bits, sizeof v);
-    return v;
+    need(8);
+    offset_ += 8;
+    return common::loadF64(data_ + offset_ - 8);
   }
   double finite(const char* what)
   {
@@ -111,12 +107,8 @@ public:
       fail("truncated");
     Eigen::VectorXf v(static_cast<Eigen::Index>(n));
     for (std::uint64_t i = 0; i < n; ++i) {
-      std::uint32_t bits = 0;
-      for (int b = 0; b < 4; ++b)
-        bits |= static_cast<std::uint32_t>(data_[offset_ + b]) << (8 * b);
+      const float f = common::loadF32(data_ + offset_);
       offset_ += 4;
-      float f;
-      std::memcpy(&f, &bits, sizeof f);
       if (!std::isfinite(f))
         fail(std::string(what) + " has a non-finite value");
       v(static_cast<Eigen::Index>(i)) = f;
@@ -234,14 +226,9 @@ readCheckpointFromBuffer(const std::uint8_t* data,
     fail("shorter than its 32-byte header");
   if (std::memcmp(data, kMagic, sizeof kMagic) != 0)
     fail("wrong magic bytes");
-  std::uint32_t version = 0;
-  std::uint64_t payload = 0, checksum = 0;
-  for (int i = 0; i < 4; ++i)
-    version |= static_cast<std::uint32_t>(data[8 + i]) << (8 * i);
-  for (int i = 0; i < 8; ++i) {
-    payload |= static_cast<std::uint64_t>(data[16 + i]) << (8 * i);
-    checksum |= static_cast<std::uint64_t>(data[24 + i]) << (8 * i);
-  }
+  const std::uint32_t version = common::loadU32(data + 8);
+  const std::uint64_t payload = common::loadU64(data + 16);
+  const std::uint64_t checksum = common::loadU64(data + 24);
   if (version != kCheckpointFormatVersion)
     fail("format version " + std::to_string(version) + ", this library reads "
          + std::to_string(kCheckpointFormatVersion));

@@ -43,6 +43,11 @@ private:
  * `path + ".tmp-<process id>-<counter>"`, unique per process and call. */
 std::string temporarySibling(const std::string& path);
 
+/** \brief Rename the finished temporary `tmp` onto `path` (atomic within one file
+ * system). On failure the temporary is removed and `path` stays as it was.
+ * \throws FileWriteError */
+void moveIntoPlace(const std::string& tmp, const std::string& path);
+
 /** \brief Write `path` through a temporary sibling. `write` receives the temporary
  * path and must write the whole file there; it reports failure by returning false or
  * by throwing. On success the file is renamed onto `path`; on failure the temporary is

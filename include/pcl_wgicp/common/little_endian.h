@@ -1,7 +1,8 @@
 /**
- * Little-endian byte writing for the library's binary files (model files, training
- * checkpoints): fixed-width integers and IEEE floats appended to a byte vector, the
- * same on every host.
+ * Little-endian bytes of the library's binary files (model files, training
+ * checkpoints): fixed-width integers and IEEE floats appended to a byte vector, and
+ * read back from one, the same on every host. The readers check the bounds
+ * themselves (each with its own error messages) and decode with load*.
  */
 #pragma once
 
@@ -14,6 +15,46 @@ namespace pcl_wgicp
 {
 namespace common
 {
+
+/** \brief The unsigned 32-bit integer in the 4 bytes at p. */
+inline std::uint32_t
+loadU32(const std::uint8_t* p)
+{
+  std::uint32_t v = 0;
+  for (int i = 0; i < 4; ++i)
+    v |= static_cast<std::uint32_t>(p[i]) << (8 * i);
+  return v;
+}
+
+/** \brief The unsigned 64-bit integer in the 8 bytes at p. */
+inline std::uint64_t
+loadU64(const std::uint8_t* p)
+{
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i)
+    v |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+  return v;
+}
+
+/** \brief The float in the 4 bytes at p. */
+inline float
+loadF32(const std::uint8_t* p)
+{
+  const std::uint32_t bits = loadU32(p);
+  float v;
+  std::memcpy(&v, &bits, sizeof v);
+  return v;
+}
+
+/** \brief The double in the 8 bytes at p. */
+inline double
+loadF64(const std::uint8_t* p)
+{
+  const std::uint64_t bits = loadU64(p);
+  double v;
+  std::memcpy(&v, &bits, sizeof v);
+  return v;
+}
 
 /** \brief Appends values to a byte vector, least significant byte first. */
 class LittleEndianWriter

@@ -75,6 +75,12 @@ public:
    */
   static PoseVector builtinPath(std::size_t n);
 
+  /** \brief n frames counter-clockwise around a circle of the given radius (metres),
+   * `step` metres apart along it, starting at the origin heading +x: frame i turned by
+   * a_i = i · step / radius about z, at (r sin a_i, r (1 − cos a_i), 0). A loop for
+   * mapping and long runs. */
+  static PoseVector circlePath(std::size_t n, double radius, double step);
+
   /** \brief Number of frames. */
   std::size_t size() const;
 
