@@ -17,7 +17,7 @@ option(PCL_WGICP_CORE_ONLY
 set(PCL_WGICP_CORE_ONLY_MODULES "core;common;io" CACHE STRING
     "With PCL_WGICP_CORE_ONLY: the folders of src/ to build (the TSan stage adds sim)")
 set(PCL_WGICP_CORE_ONLY_TESTS
-    "common;atomic_file;wgicp_core;weight_network;point_features;model_io;model_path;model_cache;sequence_io;pose_formats;fuzz_regressions;deskew"
+    "common;atomic_file;wgicp_core;weight_network;point_features;cell_neighbourhoods;model_io;model_path;model_cache;sequence_io;pose_formats;fuzz_regressions;deskew"
     CACHE STRING "With PCL_WGICP_CORE_ONLY: the tests/test_<unit>.cpp to build")
 # ThreadSanitizer cannot see the synchronisation inside Debian's (uninstrumented) oneTBB, but it
 # can see OpenMP's through libarcher: the sanitizer script's TSan build runs the same loops on

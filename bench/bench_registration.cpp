@@ -284,6 +284,43 @@ BM_WgicpSwapOdometry(benchmark::State& state)
   setPoints(state, p);
 }
 
+// The odometry loop of BM_WgicpSwapOdometry with random weights and rejection: each
+// new frame computes the k = 20 covariances of its kept points only, so the frame
+// time falls with the ratio (the learned pipeline's second stage).
+void
+BM_WgicpSwapRejection(benchmark::State& state)
+{
+  if (noData(state))
+    return;
+  const Pair& p = voxelPair(static_cast<int>(state.range(0)));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<float> ws(p.source->size()), wt(p.target->size());
+  for (auto& w : ws)
+    w = u(rng);
+  for (auto& w : wt)
+    w = u(rng);
+  WGICP reg;
+  reg.setNumberOfThreads(static_cast<unsigned>(state.range(2)));
+  reg.setRejectionRatio(state.range(1) / 100.0);
+  reg.setInputSource(p.source);
+  reg.setInputTarget(p.target);
+  reg.setSourceWeights(ws);
+  reg.setTargetWeights(wt);
+  Cloud out;
+  reg.align(out);
+  bool next_is_target = true;
+  for (auto _ : state) {
+    reg.swapSourceAndTarget();
+    reg.setInputSource(next_is_target ? p.target : p.source);
+    reg.setSourceWeights(next_is_target ? wt : ws);
+    next_is_target = !next_is_target;
+    reg.align(out);
+    benchmark::DoNotOptimize(reg.getFinalTransformation());
+  }
+  setPoints(state, p);
+}
+
 } // namespace
 
 BENCHMARK(BM_PclGicpTotal)
@@ -325,5 +362,9 @@ BENCHMARK(BM_WgicpRejection)
 BENCHMARK(BM_WgicpSwapOdometry)
     ->ArgNames({ "voxel_mm", "threads" })
     ->ArgsProduct({ { 250, 500 }, { 1, 2 } })
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WgicpSwapRejection)
+    ->ArgNames({ "voxel_mm", "reject_pct", "threads" })
+    ->ArgsProduct({ { 500 }, { 0, 25, 50, 75 }, { 1, 2 } })
     ->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

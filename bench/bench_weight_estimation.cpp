@@ -77,19 +77,28 @@ cloud()
   return c;
 }
 
+/** A random network on the features of neighbourhood 0 (k nearest) or 1 (cells). */
 pcl_wgicp::core::Model
-benchModel()
+benchModel(std::int64_t neighbourhood)
 {
   pcl_wgicp::core::WeightNetwork<double> net;
   net.initialize(7);
-  return pcl_wgicp::core::makeModel(net, pcl_wgicp::core::pointFeatureNames(false));
+  return pcl_wgicp::core::makeModel(
+      net,
+      pcl_wgicp::core::pointFeatureNames(
+          false,
+          neighbourhood == 1 ? pcl_wgicp::core::FeatureNeighbourhood::cells
+                             : pcl_wgicp::core::FeatureNeighbourhood::nearest));
 }
 
+/** The estimator alone: a nearest-neighbour model (k-NN search and the k = 20
+ * covariances of every point, handed to the registration) against a cell model (the
+ * first stage only; the registration then computes the kept points' covariances). */
 void
 BM_PointWeightEstimation(benchmark::State& state)
 {
   pcl_wgicp::PointWeightEstimation<pcl::PointXYZ> est;
-  est.setModel(benchModel());
+  est.setModel(benchModel(state.range(1)));
   est.setKSearch(20);
   est.setNumberOfThreads(static_cast<unsigned>(state.range(0)));
   est.setInputCloud(cloud());
@@ -102,9 +111,8 @@ BM_PointWeightEstimation(benchmark::State& state)
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(kPoints));
 }
 BENCHMARK(BM_PointWeightEstimation)
-    ->ArgName("threads")
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgNames({ "threads", "cells" })
+    ->ArgsProduct({ { 1, 2 }, { 0, 1 } })
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

@@ -390,7 +390,12 @@ main(int argc, char** argv)
 
     const std::string model_path = pcl_wgicp::resolveModelPath(model_name);
     const pcl_wgicp::core::Model model = pcl_wgicp::core::loadModel(model_path);
-    if (model.feature_names != pcl_wgicp::core::pointFeatureNames(false))
+    bool with_intensity = false;
+    pcl_wgicp::core::FeatureNeighbourhood neighbourhood
+        = pcl_wgicp::core::FeatureNeighbourhood::nearest;
+    if (!pcl_wgicp::core::parseFeatureNames(
+            model.feature_names, neighbourhood, with_intensity)
+        || with_intensity)
       failWith(model_path
                + ": the model needs features other than the 10 geometric ones");
     pcl_wgicp::core::WeightNetwork<float> network
@@ -501,7 +506,7 @@ main(int argc, char** argv)
           std::string error;
           auto t0 = Clock::now();
           if (!pcl_wgicp::train::computeCloudFeatures(
-                  *f.cloud, 20, 1e-3, threads, f.features, error))
+                  *f.cloud, 20, 1e-3, threads, f.features, error, neighbourhood))
             failWith(seq.name + " frame " + std::to_string(i) + ": " + error);
           f.ms_neighbourhoods = msSince(t0);
           t0 = Clock::now();

@@ -82,6 +82,11 @@ printHelp(const char* program)
       "                        averages them)\n"
       "  -real_repeat <n>      draw the real training pairs n times as often (default "
       "1)\n"
+      "  -features <cells|nearest>  the shape features' neighbourhood: 1 m cell "
+      "blocks\n"
+      "                        (default: no k-NN search for the weights at inference) "
+      "or\n"
+      "                        the k = 20 nearest neighbours\n"
       "  -tau <m>              soft-correspondence scale (default 0.5)\n"
       "  -max_corr <m>         maximum correspondence distance (default 1.5)\n"
       "  -seed <s>             pair order and augmentation seed (default 1)\n"
@@ -156,6 +161,12 @@ main(int argc, char** argv)
     std::vector<double> ratios;
     if (pcl::console::parse_x_arguments(argc, argv, "-ratios", ratios) > 0)
       options.rejection_ratios = ratios;
+    std::string features = "cells";
+    cli::parseArgument(argc, argv, "-features", features);
+    if (features == "nearest")
+      options.feature_neighbourhood = pcl_wgicp::core::FeatureNeighbourhood::nearest;
+    else if (features != "cells")
+      failWith("-features must be cells or nearest, not '" + features + "'");
     cli::parseArgument(argc, argv, "-tau", options.soft_scale);
     cli::parseArgument(argc, argv, "-max_corr", options.max_correspondence_distance);
     cli::parseArgument(argc, argv, "-seed", seed);
@@ -422,7 +433,9 @@ main(int argc, char** argv)
                 << history.size() - 1 << " epochs, " << static_cast<int>(last.seconds)
                 << " s";
     const pcl_wgicp::core::Model model = pcl_wgicp::core::makeModel(
-        network, pcl_wgicp::core::pointFeatureNames(false), description.str());
+        network,
+        pcl_wgicp::core::pointFeatureNames(false, options.feature_neighbourhood),
+        description.str());
     pcl_wgicp::core::saveModel(model, out);
     if (!checkpoint.empty())
       std::filesystem::remove(checkpoint);

@@ -1,5 +1,6 @@
 // PointWeightEstimation: sizes, ranges, invalid points, model handling, and
 // covariances identical to the ones the registration computes itself.
+#include <pcl_wgicp/core/cell_neighbourhoods.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/training_losses.h>
 #include <pcl_wgicp/model_path.h>
@@ -65,7 +66,10 @@ makeScene(int n, std::uint32_t seed)
 }
 
 core::Model
-makeModel(bool with_intensity, std::uint32_t seed = 3)
+makeModel(bool with_intensity,
+          std::uint32_t seed = 3,
+          core::FeatureNeighbourhood neighbourhood
+          = core::FeatureNeighbourhood::nearest)
 {
   core::NetworkArchitecture arch;
   arch.input_dim = core::numPointFeatures(with_intensity);
@@ -80,7 +84,8 @@ makeModel(bool with_intensity, std::uint32_t seed = 3)
   mean(8) = -6.0; // log eigen-sum of ~1e-3 m^2 neighbourhoods
   std(8) = 2.0;
   net.setInputStandardization(mean, std);
-  return core::makeModel(net, core::pointFeatureNames(with_intensity), "test model");
+  return core::makeModel(
+      net, core::pointFeatureNames(with_intensity, neighbourhood), "test model");
 }
 
 /** The model with its (affine) output layer rescaled so that the logits on these
@@ -194,6 +199,84 @@ TEST(PointWeightEstimation, WeightsAreTheNetworkOnTheFeatures)
   EXPECT_GT(x(7, g), 0.99f);
   EXPECT_NEAR(x(2, g), -0.17f, 0.01f);
   EXPECT_NEAR(x(3, g), (*cloud)[g].getVector3fMap().norm() / 10.0f, 1e-6f);
+}
+
+// A cell model (features cell_*): the shape features come from the cell blocks, no
+// kd-tree or covariances are built, and a registration that rejects by these weights
+// computes the covariances of the kept points only, with the pose it gets from every
+// covariance.
+TEST(PointWeightEstimation, CellModelNeedsNoNeighbourSearch)
+{
+  const auto cloud = makeScene<pcl::PointXYZ>(3000, 2);
+  const core::Model model = makeModel(false, 3, core::FeatureNeighbourhood::cells);
+  PointWeightEstimation<pcl::PointXYZ> est;
+  est.setModel(model);
+  est.setNumberOfThreads(2);
+  est.setInputCloud(cloud);
+  pcl::PointCloud<PointWeight> out;
+  est.compute(out);
+  ASSERT_EQ(out.size(), cloud->size());
+  EXPECT_FALSE(est.getCovariances());
+  EXPECT_FALSE(est.getSearchTree());
+  core::KdTree::Points points;
+  for (const auto& p : *cloud)
+    points.push_back(p.getVector3fMap());
+  std::vector<core::NeighbourhoodEigen> eigen;
+  core::computeCellNeighbourhoods(points, core::kFeatureCellSize, 1, eigen);
+  const Eigen::MatrixXf& x = est.getFeatures();
+  ASSERT_EQ(x.cols(), 3000);
+  std::vector<float> f(10);
+  for (int i = 0; i < 3000; i += 11) {
+    core::computePointFeatures(
+        points[i].cast<double>(), eigen[i].eigenvalues, eigen[i].normal, f.data());
+    for (int r = 0; r < 10; ++r)
+      ASSERT_EQ(x(r, i), f[r]) << "feature " << r << " of point " << i;
+  }
+  core::WeightNetwork<float> net = core::makeNetwork<float>(model);
+  Eigen::VectorXf w;
+  net.forward(x, w);
+  const Eigen::VectorXd expected = core::sigmoidRejection(w.cast<double>()).weights;
+  for (int i = 0; i < 3000; ++i)
+    ASSERT_EQ(out[i].weight, static_cast<float>(expected(i))) << i;
+
+  // The same cloud moved is the source; the weights of both drop half of each.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr moved(new pcl::PointCloud<pcl::PointXYZ>);
+  Eigen::Affine3f T = Eigen::Affine3f::Identity();
+  T.translate(Eigen::Vector3f(0.3f, -0.2f, 0.05f));
+  T.rotate(Eigen::AngleAxisf(0.03f, Eigen::Vector3f::UnitZ()));
+  pcl::transformPointCloud(*cloud, *moved, T);
+  pcl::PointCloud<PointWeight> moved_weights;
+  est.setInputCloud(moved);
+  est.compute(moved_weights);
+  using Reg = pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ,
+                                                                  pcl::PointXYZ>;
+  Reg reg, all;
+  for (Reg* r : { &reg, &all }) {
+    r->setNumberOfThreads(2);
+    r->setRejectionRatio(0.5);
+    r->setMaxCorrespondenceDistance(1.0);
+    r->setInputSource(moved);
+    r->setInputTarget(cloud);
+    r->setSourceWeights(moved_weights.makeShared());
+    r->setTargetWeights(out.makeShared());
+  }
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  all.setRejectionRatio(0.0); // every covariance, handed to the rejecting one below
+  all.align(aligned);
+  all.setRejectionRatio(0.5);
+  all.setSourceCovariances(all.getSourceCovariances());
+  all.setTargetCovariances(all.getTargetCovariances());
+  all.align(aligned);
+  reg.align(aligned);
+  ASSERT_TRUE(reg.hasConverged());
+  EXPECT_EQ(reg.getFinalTransformation(), all.getFinalTransformation());
+  std::size_t computed = 0;
+  for (const auto& c : *reg.getSourceCovariances())
+    computed += c.allFinite() ? 1 : 0;
+  EXPECT_EQ(computed, 1500u);
+  EXPECT_LT(
+      (reg.getFinalTransformation() * T.matrix() - Eigen::Matrix4f::Identity()).norm(),
+      0.01f);
 }
 
 TEST(PointWeightEstimation, InvalidPointsGiveNaN)

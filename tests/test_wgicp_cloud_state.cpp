@@ -162,4 +162,93 @@ TEST(WgicpCloudState, MismatchedTreeIsRefused)
   EXPECT_FALSE(reg.hasConverged());
 }
 
+// With rejection the registration computes covariances only for the points it keeps,
+// exactly those of the full clouds, so the pose is bit-identical to handing it every
+// covariance; a swap computes the ones the next alignment's active set still lacks.
+TEST(WgicpCloudState, RejectionComputesCovariancesOnlyForKeptPoints)
+{
+  const std::vector<Cloud::Ptr> scans = makeSequence();
+  std::vector<std::vector<float>> weights(scans.size());
+  for (std::size_t c = 0; c < scans.size(); ++c)
+    for (std::size_t i = 0; i < scans[c]->size(); ++i)
+      weights[c].push_back(static_cast<float>((i * 7919 + c * 104729) % 1000)
+                           / 1000.0f);
+  WGICP full; // every covariance computed up front, then handed in
+  full.setNumberOfThreads(2);
+  full.setInputSource(scans[1]);
+  full.setInputTarget(scans[0]);
+  Cloud out;
+  full.align(out);
+  const auto all_source = full.getSourceCovariances();
+  const auto all_target = full.getTargetCovariances();
+  full.setRejectionRatio(0.5);
+  full.setSourceWeights(weights[1]);
+  full.setTargetWeights(weights[0]);
+  full.align(out);
+  ASSERT_TRUE(full.hasConverged());
+
+  WGICP reg;
+  reg.setNumberOfThreads(2);
+  reg.setRejectionRatio(0.5);
+  reg.setInputSource(scans[1]);
+  reg.setInputTarget(scans[0]);
+  reg.setSourceWeights(weights[1]);
+  reg.setTargetWeights(weights[0]);
+  reg.align(out);
+  ASSERT_TRUE(reg.hasConverged());
+  EXPECT_EQ(reg.getFinalTransformation(), full.getFinalTransformation());
+  const auto counted = [](const WGICP::MatricesVector& c) {
+    std::size_t computed = 0;
+    for (const auto& m : c)
+      computed += m.allFinite() ? 1 : 0;
+    return computed;
+  };
+  const auto& active = reg.getCore().source().active;
+  EXPECT_EQ(counted(*reg.getSourceCovariances()), active.size());
+  EXPECT_EQ(counted(*reg.getTargetCovariances()), reg.getCore().target().active.size());
+  EXPECT_LT(active.size(), scans[1]->size() * 6 / 10);
+  for (const int i : active)
+    ASSERT_EQ((*reg.getSourceCovariances())[i], (*all_source)[i]) << i;
+
+  // Partial covariances handed to another registration are accepted where it needs
+  // them (the same active set).
+  WGICP handed;
+  handed.setNumberOfThreads(1);
+  handed.setRejectionRatio(0.5);
+  handed.setInputSource(scans[1]);
+  handed.setInputTarget(scans[0]);
+  handed.setSourceWeights(weights[1]);
+  handed.setTargetWeights(weights[0]);
+  handed.setSourceCovariances(reg.getSourceCovariances());
+  handed.setTargetCovariances(reg.getTargetCovariances());
+  handed.align(out);
+  ASSERT_TRUE(handed.hasConverged());
+  EXPECT_EQ(handed.getFinalTransformation(), full.getFinalTransformation());
+  // ... but not where an entry it needs is missing: without rejection every point is
+  // active.
+  handed.setRejectionRatio(0.0);
+  handed.setSourceCovariances(reg.getSourceCovariances());
+  handed.align(out);
+  EXPECT_FALSE(handed.hasConverged());
+
+  // Swap, then a lower ratio: the target (scan 1) needs covariances it did not have as
+  // a source; they are computed, and the pose equals a fresh registration's.
+  reg.swapSourceAndTarget();
+  reg.setRejectionRatio(0.25);
+  reg.setInputSource(scans[2]);
+  reg.setSourceWeights(weights[2]);
+  reg.align(out);
+  ASSERT_TRUE(reg.hasConverged());
+  EXPECT_EQ(counted(*reg.getTargetCovariances()), reg.getCore().target().active.size());
+  WGICP fresh;
+  fresh.setNumberOfThreads(2);
+  fresh.setRejectionRatio(0.25);
+  fresh.setInputSource(scans[2]);
+  fresh.setInputTarget(scans[1]);
+  fresh.setSourceWeights(weights[2]);
+  fresh.setTargetWeights(weights[1]);
+  fresh.align(out);
+  EXPECT_EQ(reg.getFinalTransformation(), fresh.getFinalTransformation());
+}
+
 } // namespace test_wgicp_cloud_state

@@ -2,13 +2,17 @@
  * PointWeightEstimation: per-point registration weights in [0, 1] from the
  * weight network (docs/ARCHITECTURE.md §4), as a pcl::Feature.
  *
- * For every point it finds the k nearest neighbours (core::KdTree), computes the
- * neighbourhood covariance with core::computeCovariances, the very routine the
- * registration uses, derives the point features (core/point_features.h) and runs
- * the network over all valid indexed points at once. The GICP-regularised
- * covariances are kept, so they can go straight to
- * WeightedGeneralizedIterativeClosestPoint::setSourceCovariances and nothing is
- * computed twice:
+ * The model's feature names say which neighbourhood its shape features come from
+ * (core/point_features.h). A cell model (the default model, features cell_*) takes
+ * the block of 1 m grid cells around each point (core/cell_neighbourhoods.h): no
+ * k-NN search, so the weights cost a fraction of the k = 20 covariances, and the
+ * registration then computes those only for the points the weights keep
+ * (getCovariances() and getSearchTree() are null). A nearest-neighbour model finds
+ * every point's k nearest neighbours (core::KdTree) and computes their covariance
+ * with core::computeCovariances, the very routine the registration uses; the
+ * GICP-regularised covariances and the tree are kept, so they can go straight to
+ * the registration and nothing is computed twice. Either way the network then runs
+ * over all valid indexed points at once:
  *
  * \code
  * pcl_wgicp::PointWeightEstimation<pcl::PointXYZ> est;
@@ -26,6 +30,7 @@
 
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/model_io.h>
+#include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/weight_network.h>
 #include <pcl_wgicp/point_types.h>
 
@@ -154,14 +159,15 @@ public:
   /** \brief The GICP-regularised covariances of the last compute(), one per input
    * point (indexed like the input cloud; identity for invalid points), to pass to
    * the registration's setSourceCovariances / setTargetCovariances. A new vector
-   * per compute(): pointers handed out earlier stay valid and unchanged. */
+   * per compute(): pointers handed out earlier stay valid and unchanged. Null for a
+   * cell model, which computes none (the registration computes those it needs). */
   MatricesVectorPtr getCovariances() const
   {
     return covariances_;
   }
 
   /** \brief The kd-tree over the input cloud's finite points that the last
-   * compute() built (null before), to pass to the registration's
+   * compute() built (null before, and for a cell model), to pass to the registration's
    * setSourceSearchTree / setTargetSearchTree with getCovariances() so the cloud
    * is not indexed twice. A new tree per compute(). */
   SearchTreeConstPtr getSearchTree() const
@@ -201,12 +207,16 @@ protected:
 private:
   /** \brief Whether the model's feature list is what this point type provides. */
   bool modelMatchesPointType(std::string& error) const;
+  /** The kd-tree and k-neighbour covariances (and their eigen-decompositions) of
+   * points_, for a nearest-neighbour model; false (and PCL_ERROR) with fewer than k. */
+  bool computeNearestNeighbourhoods(int threads);
 
   core::Model model_;
   core::WeightNetwork<float> network_;
   bool has_model_ = false;
   bool normalize_weights_ = true;
   bool with_intensity_ = false;
+  core::FeatureNeighbourhood neighbourhood_ = core::FeatureNeighbourhood::nearest;
   double epsilon_ = 1e-3;
   unsigned int threads_ = 1;
 

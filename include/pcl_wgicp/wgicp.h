@@ -127,21 +127,26 @@ public:
   inline void setSourceCovariances(const MatricesVectorPtr& covariances)
   {
     core_.source().covariances = covariances;
+    core_.source().covariances_partial = false;
   }
 
   /** \brief Provide precomputed target covariances, one per target point. */
   inline void setTargetCovariances(const MatricesVectorPtr& covariances)
   {
     core_.target().covariances = covariances;
+    core_.target().covariances_partial = false;
   }
 
-  /** \brief The source covariances in use (computed by align when not given). */
+  /** \brief The source covariances in use. When align computed them (none were
+   * given), only the points that took part have one: with rejection the rejected
+   * points' entries are NaN (each alignment computes those it needs). */
   inline MatricesVectorPtr getSourceCovariances() const
   {
     return core_.source().covariances;
   }
 
-  /** \brief The target covariances in use (computed by align when not given). */
+  /** \brief The target covariances in use (as getSourceCovariances: computed by
+   * align only for the targets not rejected, NaN for the others). */
   inline MatricesVectorPtr getTargetCovariances() const
   {
     return core_.target().covariances;
@@ -169,7 +174,7 @@ public:
 
   /** \brief Fraction r in [0, 1) of the lowest-weighted points of each cloud
    * dropped before aligning (ties broken by index; covariances still come from
-   * the full clouds). Default 0. */
+   * the full clouds, and are computed only for the points kept). Default 0. */
   inline void setRejectionRatio(double ratio)
   {
     core_.settings().rejection_ratio = ratio;

@@ -1,6 +1,9 @@
 // core::CloudState: one cloud's points, tree, covariances, weights and active set.
 #include <pcl_wgicp/core/cloud_state.h>
 
+#include <pcl_wgicp/common/spare_buffers.h>
+#include <pcl_wgicp/core/covariance.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -18,6 +21,7 @@ CloudState::reset()
   user_weights.reset();
   tree.reset();
   covariances.reset();
+  covariances_partial = false;
   weights.clear();
   active.clear();
   is_active.clear();
@@ -94,7 +98,9 @@ CloudState::updateWeights(const char* which, std::string& error)
 }
 
 bool
-CloudState::checkCovariances(const char* which, std::string& error) const
+CloudState::checkCovariances(const char* which,
+                             std::string& error,
+                             const std::vector<int>* only) const
 {
   if (covariances->size() != points.size()) {
     error = std::string(which) + " covariances have "
@@ -102,12 +108,47 @@ CloudState::checkCovariances(const char* which, std::string& error) const
             + std::to_string(points.size()) + " points";
     return false;
   }
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (points[i].allFinite() && !(*covariances)[i].allFinite()) {
-      error = std::string(which) + " covariance of point " + std::to_string(i)
-              + " is not finite";
+  const auto bad = [&](std::size_t i) {
+    if (!points[i].allFinite() || (*covariances)[i].allFinite())
       return false;
-    }
+    error = std::string(which) + " covariance of point " + std::to_string(i)
+            + " is not finite";
+    return true;
+  };
+  if (only) {
+    for (const int i : *only)
+      if (bad(static_cast<std::size_t>(i)))
+        return false;
+  } else {
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (bad(i))
+        return false;
+  }
+  return true;
+}
+
+bool
+CloudState::ensureActiveCovariances(
+    const char* which, int k, double epsilon, int threads, std::string& error)
+{
+  if (covariances && !covariances->empty() && !covariances_partial)
+    return checkCovariances(which, error, &active);
+  if (!covariances || covariances->size() != points.size()) {
+    covariances = common::SpareBuffers<Matrix3dVector>::makeShared(points.size());
+    covariances->resize(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) // identity for invalid points, as
+      (*covariances)[i] = points[i].allFinite()     // computeCovariances gives them
+                              ? uncomputedCovariance()
+                              : Eigen::Matrix3d::Identity();
+    covariances_partial = true;
+  }
+  if (!computeMissingCovariances(
+          ensureTree(), points, active, k, epsilon, threads, *covariances)) {
+    covariances.reset();
+    covariances_partial = false;
+    error = std::string(which) + " cloud: fewer than k = " + std::to_string(k)
+            + " points for a covariance";
+    return false;
   }
   return true;
 }

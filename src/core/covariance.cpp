@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <limits>
 #include <vector>
 
 namespace pcl_wgicp
@@ -63,9 +64,12 @@ covariancesOfRange(const KdTree& tree,
 
 /** The order to query the points in: the tree's leaf order (consecutive queries
  * share tree nodes and neighbours in cache) when it visits every finite point once,
- * else 0, 1, ..., n - 1. Each point's result does not depend on the order. */
+ * else 0, 1, ..., n - 1; only the points with wanted[i] != 0 (all when `wanted` is
+ * null). Each point's result does not depend on the order. */
 std::vector<int>
-queryOrder(const KdTree& tree, const KdTree::Points& points)
+queryOrder(const KdTree& tree,
+           const KdTree::Points& points,
+           const std::vector<char>* wanted = nullptr)
 {
   const std::size_t n = points.size();
   std::vector<int> order;
@@ -80,15 +84,43 @@ queryOrder(const KdTree& tree, const KdTree::Points& points)
     ok = i >= 0 && static_cast<std::size_t>(i) < n && !seen[i] && points[i].allFinite();
     if (ok) {
       seen[i] = 1;
-      order.push_back(i);
+      if (!wanted || (*wanted)[i])
+        order.push_back(i);
     }
   }
   if (!ok) {
-    order.resize(n);
+    order.clear();
     for (std::size_t i = 0; i < n; ++i)
-      order[i] = static_cast<int>(i);
+      if (!wanted || (*wanted)[i])
+        order.push_back(static_cast<int>(i));
   }
   return order;
+}
+
+/** The covariances of the points `order`, in parallel blocks. */
+void
+covariancesInOrder(const KdTree& tree,
+                   const KdTree::Points& points,
+                   const std::vector<int>& order,
+                   int k,
+                   double epsilon,
+                   int threads,
+                   Matrix3dVector& covariances,
+                   std::vector<NeighbourhoodEigen>* eigen)
+{
+  const int m = static_cast<int>(order.size());
+  const int block = 128;
+  common::parallelFor((m + block - 1) / block, threads, [&](int b) {
+    covariancesOfRange(tree,
+                       points,
+                       order,
+                       k,
+                       epsilon,
+                       b * block,
+                       std::min(m, (b + 1) * block),
+                       covariances,
+                       eigen);
+  });
 }
 
 } // namespace
@@ -107,20 +139,45 @@ computeCovariances(const KdTree& tree,
   covariances.assign(points.size(), Eigen::Matrix3d::Identity());
   if (eigen)
     eigen->assign(points.size(), NeighbourhoodEigen());
-  const std::vector<int> order = queryOrder(tree, points);
-  const int m = static_cast<int>(order.size());
-  const int block = 128;
-  common::parallelFor((m + block - 1) / block, threads, [&](int b) {
-    covariancesOfRange(tree,
-                       points,
-                       order,
-                       k,
-                       epsilon,
-                       b * block,
-                       std::min(m, (b + 1) * block),
-                       covariances,
-                       eigen);
-  });
+  covariancesInOrder(
+      tree, points, queryOrder(tree, points), k, epsilon, threads, covariances, eigen);
+  return true;
+}
+
+Eigen::Matrix3d
+uncomputedCovariance()
+{
+  return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+}
+
+bool
+computeMissingCovariances(const KdTree& tree,
+                          const KdTree::Points& points,
+                          const std::vector<int>& indices,
+                          int k,
+                          double epsilon,
+                          int threads,
+                          Matrix3dVector& covariances)
+{
+  if (k < 3 || static_cast<std::size_t>(k) > tree.size())
+    return false;
+  std::vector<char> wanted(points.size(), 0);
+  std::size_t count = 0;
+  for (const int i : indices)
+    if (points[i].allFinite() && !covariances[i].allFinite() && !wanted[i]) {
+      wanted[i] = 1;
+      ++count;
+    }
+  if (count == 0)
+    return true;
+  covariancesInOrder(tree,
+                     points,
+                     queryOrder(tree, points, &wanted),
+                     k,
+                     epsilon,
+                     threads,
+                     covariances,
+                     nullptr);
   return true;
 }
 

@@ -110,25 +110,10 @@ WeightedGicp::prepareTarget(std::string& error)
     return false;
   if (!custom_search)
     t.ensureTree();
-  if (t.covariances && !t.covariances->empty()) {
-    if (!t.checkCovariances("target", error))
-      return false;
-  } else {
-    t.covariances = common::SpareBuffers<Matrix3dVector>::makeShared(t.points.size());
-    const bool ok = external_.target_covariances
-                        ? external_.target_covariances(*t.covariances)
-                        : computeCovariances(*t.tree,
-                                             t.points,
-                                             k,
-                                             settings_.covariance_epsilon,
-                                             effectiveThreads(),
-                                             *t.covariances);
-    if (!ok) {
-      t.covariances.reset();
-      error = "the target search method found fewer than k neighbours";
-      return false;
-    }
-  }
+  const bool custom_covariances = static_cast<bool>(external_.target_covariances);
+  if (custom_covariances
+      && !externalCovariances(t, external_.target_covariances, error))
+    return false;
   if (!t.updateWeights("target", error))
     return false;
 
@@ -154,6 +139,28 @@ WeightedGicp::prepareTarget(std::string& error)
     t.active_tree = std::move(tree);
     t.active_tree_key = t.active;
   }
+  // Covariances only for the targets that can be found (rejected ones never are).
+  return custom_covariances
+         || t.ensureActiveCovariances(
+             "target", k, settings_.covariance_epsilon, effectiveThreads(), error);
+}
+
+bool
+WeightedGicp::externalCovariances(CloudState& c,
+                                  const std::function<bool(Matrix3dVector&)>& compute,
+                                  std::string& error) const
+{
+  const char* which = &c == &source_ ? "source" : "target";
+  if (c.covariances && !c.covariances->empty() && !c.covariances_partial)
+    return c.checkCovariances(which, error);
+  c.covariances = common::SpareBuffers<Matrix3dVector>::makeShared(c.points.size());
+  c.covariances_partial = false;
+  if (!compute(*c.covariances)) {
+    c.covariances.reset();
+    error
+        = std::string("the ") + which + " search method found fewer than k neighbours";
+    return false;
+  }
   return true;
 }
 
@@ -175,25 +182,10 @@ WeightedGicp::prepareSource(const std::vector<int>& source_indices, std::string&
   }
   if (!s.checkTree("source", error))
     return false;
-  if (s.covariances && !s.covariances->empty()) {
-    if (!s.checkCovariances("source", error))
-      return false;
-  } else {
-    s.covariances = common::SpareBuffers<Matrix3dVector>::makeShared(s.points.size());
-    const bool ok = external_.source_covariances
-                        ? external_.source_covariances(*s.covariances)
-                        : computeCovariances(s.ensureTree(),
-                                             s.points,
-                                             k,
-                                             settings_.covariance_epsilon,
-                                             effectiveThreads(),
-                                             *s.covariances);
-    if (!ok) {
-      s.covariances.reset();
-      error = "the source search method found fewer than k neighbours";
-      return false;
-    }
-  }
+  const bool custom_covariances = static_cast<bool>(external_.source_covariances);
+  if (custom_covariances
+      && !externalCovariances(s, external_.source_covariances, error))
+    return false;
   if (!s.updateWeights("source", error))
     return false;
 
@@ -218,7 +210,10 @@ WeightedGicp::prepareSource(const std::vector<int>& source_indices, std::string&
             + std::to_string(settings_.min_correspondences) + " are needed)";
     return false;
   }
-  return true;
+  // Covariances only for the source points that take part.
+  return custom_covariances
+         || s.ensureActiveCovariances(
+             "source", k, settings_.covariance_epsilon, effectiveThreads(), error);
 }
 
 NeighbourSearch

@@ -309,7 +309,8 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan,
     for (std::size_t i = 0; i < weights.size(); ++i)
       (*values)[i] = weights[i].weight;
     frame.weights = std::move(values);
-    frame.covariances = impl_->estimator->getCovariances();
+    frame.covariances = impl_->estimator->getCovariances(); // null for a cell model
+    frame.tree = impl_->estimator->getSearchTree();
     ms.network = msSince(t);
   }
   return frame;
@@ -385,6 +386,8 @@ Odometry<PointT, Scalar>::align(const Frame& frame,
     reg.setInputSource(frame.cloud);
     if (frame.covariances)
       reg.setSourceCovariances(frame.covariances);
+    if (frame.tree)
+      reg.setSourceSearchTree(frame.tree);
     if (frame.weights)
       reg.setSourceWeights(*frame.weights);
     // The target (previous frame, its tree, covariances and weights) is already in
@@ -516,6 +519,8 @@ Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
     reg.setInputTarget(frame.cloud);
     if (frame.covariances)
       reg.setTargetCovariances(frame.covariances);
+    if (frame.tree)
+      reg.setTargetSearchTree(frame.tree);
     if (frame.weights)
       reg.setTargetWeights(*frame.weights);
     return;

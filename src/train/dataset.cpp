@@ -2,6 +2,7 @@
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/train/dataset.h>
 
+#include <pcl_wgicp/core/cell_neighbourhoods.h>
 #include <pcl_wgicp/core/deskew.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/odometry/odometry.h>
@@ -219,7 +220,8 @@ computeCloudFeatures(const Cloud& cloud,
                      double covariance_epsilon,
                      int threads,
                      CloudFeatures& out,
-                     std::string& error)
+                     std::string& error,
+                     core::FeatureNeighbourhood neighbourhood)
 {
   const std::size_t n = cloud.size();
   out.points.resize(n);
@@ -234,7 +236,9 @@ computeCloudFeatures(const Cloud& cloud,
                                 covariance_epsilon,
                                 threads,
                                 *out.covariances,
-                                &out.eigen)) {
+                                neighbourhood == core::FeatureNeighbourhood::nearest
+                                    ? &out.eigen
+                                    : nullptr)) {
     error = "the cloud has " + std::to_string(tree.size())
             + " finite points, fewer than k = " + std::to_string(k);
     return false;
@@ -243,6 +247,9 @@ computeCloudFeatures(const Cloud& cloud,
     error = "the cloud has non-finite points";
     return false;
   }
+  if (neighbourhood == core::FeatureNeighbourhood::cells)
+    core::computeCellNeighbourhoods(
+        out.points, core::kFeatureCellSize, threads, out.eigen);
   out.features.resize(core::kNumGeometricFeatures, static_cast<Eigen::Index>(n));
   for (std::size_t i = 0; i < n; ++i)
     core::computePointFeatures(out.points[i].cast<double>(),

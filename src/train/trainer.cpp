@@ -175,7 +175,8 @@ runFingerprint(const TrainerOptions& o,
   std::ostringstream s;
   s << std::hexfloat << o.seed << ' ' << o.pairs_per_epoch << ' ' << o.batch_size << ' '
     << o.learning_rate << ' ' << o.gradient_clip << ' ' << o.patience << ' '
-    << o.decay_patience << ' ' << o.k_neighbours << ' ' << o.soft_correspondences << ' '
+    << o.decay_patience << ' ' << o.k_neighbours << ' '
+    << static_cast<int>(o.feature_neighbourhood) << ' ' << o.soft_correspondences << ' '
     << o.soft_scale << ' ' << o.max_correspondence_distance << ' ' << o.max_iterations
     << ' ' << o.epsilon << ' ' << o.max_loss << ' ' << o.augment << ' '
     << o.yaw_range_deg << ' ' << o.dropout << ' ' << o.range_noise << ' '
@@ -222,7 +223,8 @@ Trainer::inputStatistics(Eigen::VectorXf& mean, Eigen::VectorXf& stddev) const
                                 1e-3,
                                 common::resolveThreadCount(options_.threads),
                                 features,
-                                error))
+                                error,
+                                options_.feature_neighbourhood))
         continue;
       const Eigen::MatrixXd f = features.features.cast<double>();
       sum += f.rowwise().sum();
@@ -251,10 +253,20 @@ Trainer::runPair(const core::WeightNetwork<float>* network,
   Impl& m = *impl_;
   const int threads = common::resolveThreadCount(options_.threads);
   std::string error;
-  if (!computeCloudFeatures(
-          target, options_.k_neighbours, 1e-3, threads, m.target_features, error)
-      || !computeCloudFeatures(
-          source, options_.k_neighbours, 1e-3, threads, m.source_features, error))
+  if (!computeCloudFeatures(target,
+                            options_.k_neighbours,
+                            1e-3,
+                            threads,
+                            m.target_features,
+                            error,
+                            options_.feature_neighbourhood)
+      || !computeCloudFeatures(source,
+                               options_.k_neighbours,
+                               1e-3,
+                               threads,
+                               m.source_features,
+                               error,
+                               options_.feature_neighbourhood))
     return result;
 
   core::SigmoidRejection target_rejection, source_rejection;

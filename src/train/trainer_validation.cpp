@@ -31,7 +31,8 @@ Trainer::validationFrames(std::size_t s)
                                           1e-3,
                                           common::resolveThreadCount(options_.threads),
                                           frames[i].features,
-                                          error);
+                                          error,
+                                          options_.feature_neighbourhood);
   }
   return frames;
 }

@@ -40,6 +40,11 @@ struct CloudState {
   /** \brief Regularised GICP covariances, one per point (null or empty:
    * computed when needed). */
   std::shared_ptr<Matrix3dVector> covariances;
+  /** \brief True when `covariances` were allocated by the registration and hold
+   * entries only for the points that have taken part so far (the others are
+   * core::uncomputedCovariance(), computed when a later alignment needs them). False
+   * for covariances handed in, which must be complete. */
+  bool covariances_partial = false;
 
   /** \brief Effective weights of the last preparation (explicit, else field, else 1).
    */
@@ -80,8 +85,18 @@ struct CloudState {
    * the weights of finite points are in [0, 1]. */
   bool updateWeights(const char* which, std::string& error);
 
-  /** \brief Check user-given covariances: one per point, finite where the point is. */
-  bool checkCovariances(const char* which, std::string& error) const;
+  /** \brief Check user-given covariances: one per point, finite where the point is
+   * (only at the listed points when `only` is given). */
+  bool checkCovariances(const char* which,
+                        std::string& error,
+                        const std::vector<int>* only = nullptr) const;
+
+  /** \brief Covariances for the active points: handed-in ones are checked there
+   * (the entries of points that take no part are never read); else the
+   * missing entries of the active points are computed (k neighbours over the whole
+   * tree), the rest stay uncomputed. */
+  bool ensureActiveCovariances(
+      const char* which, int k, double epsilon, int threads, std::string& error);
 
   /** \brief The tree over the active points: active_tree when rejection
    * dropped some, else the full tree. */

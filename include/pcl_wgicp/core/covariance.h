@@ -75,5 +75,24 @@ bool computeCovariances(const KdTree& tree,
                         Matrix3dVector& covariances,
                         std::vector<NeighbourhoodEigen>* eigen = nullptr);
 
+/** \brief A covariance entry that has not been computed yet (all NaN). */
+Eigen::Matrix3d uncomputedCovariance();
+
+/** \brief Regularised GICP covariances of the listed points that do not have one yet:
+ * for each finite points[i], i in `indices`, whose covariances[i] is not finite, the
+ * same k-neighbour covariance computeCovariances gives it (over the whole tree); the
+ * other entries are left as they are. `covariances` has one entry per point. Lets a
+ * registration pay only for the points that take part (docs/ARCHITECTURE.md §4,
+ * rejection).
+ * \return false (nothing computed) when k < 3 or the tree has fewer than k points
+ */
+bool computeMissingCovariances(const KdTree& tree,
+                               const KdTree::Points& points,
+                               const std::vector<int>& indices,
+                               int k,
+                               double epsilon,
+                               int threads,
+                               Matrix3dVector& covariances);
+
 } // namespace core
 } // namespace pcl_wgicp

@@ -2,6 +2,9 @@
  * The weight network's per-point input features (docs/ARCHITECTURE.md §4), computed
  * from a point in the sensor frame and the eigen-decomposition of its raw
  * (unregularised) neighbourhood covariance, as core::decomposeCovariance gives it.
+ * The neighbourhood is the k nearest neighbours (FeatureNeighbourhood::nearest) or
+ * the block of grid cells around the point (FeatureNeighbourhood::cells, whose
+ * feature names carry the prefix cell_); the formulas are the same.
  *
  * In input order (docs/MODEL_FORMAT.md):
  *   0 x, 1 y, 2 z, 3 range         sensor-frame coordinates and |p|, in units of
@@ -46,23 +49,52 @@ numPointFeatures(bool with_intensity)
   return kNumGeometricFeatures + (with_intensity ? 1 : 0);
 }
 
+/** \brief The neighbourhood whose covariance gives the shape features (4 to 9). */
+enum class FeatureNeighbourhood {
+  /** The k nearest neighbours (k = 20), the GICP covariance's own neighbourhood:
+   * names "linearity", "planarity", ... */
+  nearest,
+  /** The 3 x 3 x 3 block of 1 m cells around the point (core/cell_neighbourhoods.h),
+   * computed without a k-NN search: names "cell_linearity", "cell_planarity", ... */
+  cells
+};
+
 /** \brief The feature names in input order, as stored in model files. */
 inline std::vector<std::string>
-pointFeatureNames(bool with_intensity)
+pointFeatureNames(bool with_intensity,
+                  FeatureNeighbourhood neighbourhood = FeatureNeighbourhood::nearest)
 {
-  std::vector<std::string> names = { "x",
-                                     "y",
-                                     "z",
-                                     "range",
-                                     "linearity",
-                                     "planarity",
-                                     "scattering",
-                                     "normal_z_abs",
-                                     "log_eigen_sum",
-                                     "curvature" };
+  std::vector<std::string> names = { "x", "y", "z", "range" };
+  const std::string prefix
+      = neighbourhood == FeatureNeighbourhood::cells ? "cell_" : "";
+  for (const char* shape : { "linearity",
+                             "planarity",
+                             "scattering",
+                             "normal_z_abs",
+                             "log_eigen_sum",
+                             "curvature" })
+    names.push_back(prefix + shape);
   if (with_intensity)
     names.emplace_back("intensity");
   return names;
+}
+
+/** \brief Which of the feature lists pointFeatureNames gives `names` is.
+ * \return false when it is none of them */
+inline bool
+parseFeatureNames(const std::vector<std::string>& names,
+                  FeatureNeighbourhood& neighbourhood,
+                  bool& with_intensity)
+{
+  for (const FeatureNeighbourhood nb :
+       { FeatureNeighbourhood::nearest, FeatureNeighbourhood::cells })
+    for (const bool intensity : { false, true })
+      if (names == pointFeatureNames(intensity, nb)) {
+        neighbourhood = nb;
+        with_intensity = intensity;
+        return true;
+      }
+  return false;
 }
 
 /** \brief The geometric features of one point.

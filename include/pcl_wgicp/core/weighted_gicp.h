@@ -181,6 +181,10 @@ public:
 private:
   bool prepareTarget(std::string& error);
   bool prepareSource(const std::vector<int>& source_indices, std::string& error);
+  /** Covariances of a cloud through the user's search method (all points). */
+  bool externalCovariances(CloudState& cloud,
+                           const std::function<bool(Matrix3dVector&)>& compute,
+                           std::string& error) const;
   NeighbourSearch targetSearch() const;
   FactorInput factorInput() const;
   FactorSettings factorSettings() const;

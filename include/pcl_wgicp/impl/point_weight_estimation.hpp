@@ -3,6 +3,7 @@
 
 #include <pcl_wgicp/common/spare_buffers.h>
 #include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/core/cell_neighbourhoods.h>
 #include <pcl_wgicp/core/estimator_buffers.h>
 #include <pcl_wgicp/core/model_cache.h>
 #include <pcl_wgicp/core/point_features.h>
@@ -73,18 +74,23 @@ void
 PointWeightEstimation<PointInT, PointOutT>::setModel(const core::Model& model)
 {
   core::validateModel(model, "<model>");
-  const bool with_intensity = model.feature_names == core::pointFeatureNames(true);
-  if (!with_intensity && model.feature_names != core::pointFeatureNames(false))
+  bool with_intensity = false;
+  core::FeatureNeighbourhood neighbourhood = core::FeatureNeighbourhood::nearest;
+  if (!core::parseFeatureNames(model.feature_names, neighbourhood, with_intensity))
     throw core::ModelError(
         "<model>",
         "its input features " + weight_estimation_detail::joinNames(model.feature_names)
             + " are not what PointWeightEstimation computes: "
             + weight_estimation_detail::joinNames(core::pointFeatureNames(false))
+            + " or "
+            + weight_estimation_detail::joinNames(
+                core::pointFeatureNames(false, core::FeatureNeighbourhood::cells))
             + ", optionally followed by intensity");
   network_ = core::makeNetwork<float>(model);
   network_.setNumberOfThreads(static_cast<int>(threads_));
   model_ = model;
   with_intensity_ = with_intensity;
+  neighbourhood_ = neighbourhood;
   has_model_ = true;
 }
 
@@ -169,6 +175,29 @@ PointWeightEstimation<PointInT, PointOutT>::initCompute()
 }
 
 template <typename PointInT, typename PointOutT>
+bool
+PointWeightEstimation<PointInT, PointOutT>::computeNearestNeighbourhoods(int threads)
+{
+  auto tree = std::make_shared<core::KdTree>();
+  tree->build(points_);
+  auto covariances = common::SpareBuffers<MatricesVector>::makeShared(points_.size());
+  if (!core::computeCovariances(
+          *tree, points_, k_, epsilon_, threads, *covariances, &eigen_)) {
+    PCL_ERROR("[pcl_wgicp::%s::compute] the cloud has %zu finite points, fewer than "
+              "k = %d.\n",
+              this->getClassName().c_str(),
+              tree->size(),
+              k_);
+    covariances_.reset();
+    tree_.reset();
+    return false;
+  }
+  covariances_ = covariances;
+  tree_ = tree;
+  return true;
+}
+
+template <typename PointInT, typename PointOutT>
 void
 PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output)
 {
@@ -182,8 +211,9 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
     network_.adoptBuffers(spare.network);
   }
 
-  // The registration's neighbourhoods: float points (NaN when invalid), the same
-  // kd-tree and the same covariance routine, so the covariances are identical.
+  // Float points (NaN when invalid). A nearest-neighbour model uses the
+  // registration's kd-tree and covariance routine, so the covariances it hands over
+  // are identical; a cell model needs neither.
   points_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const PointInT& p = (*input_)[i];
@@ -192,24 +222,17 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
     else
       points_[i] = Eigen::Vector3f::Constant(nan);
   }
-  auto tree = std::make_shared<core::KdTree>();
-  tree->build(points_);
-  auto covariances = common::SpareBuffers<MatricesVector>::makeShared(n);
-  if (!core::computeCovariances(
-          *tree, points_, k_, epsilon_, threads, *covariances, &eigen_)) {
-    PCL_ERROR("[pcl_wgicp::%s::compute] the cloud has %zu finite points, fewer than "
-              "k = %d.\n",
-              this->getClassName().c_str(),
-              tree->size(),
-              k_);
-    output.width = output.height = 0;
-    output.clear();
+  if (neighbourhood_ == core::FeatureNeighbourhood::cells) {
+    // First stage only: no k-NN search; the registration computes the k-neighbour
+    // covariances of the points the weights keep.
+    core::computeCellNeighbourhoods(points_, core::kFeatureCellSize, threads, eigen_);
     covariances_.reset();
     tree_.reset();
+  } else if (!computeNearestNeighbourhoods(threads)) {
+    output.width = output.height = 0;
+    output.clear();
     return;
   }
-  covariances_ = covariances;
-  tree_ = tree;
 
   // Network inputs for the valid indexed points.
   const int dim = network_.getArchitecture().input_dim;

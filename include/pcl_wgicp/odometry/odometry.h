@@ -43,6 +43,11 @@
 
 namespace pcl_wgicp
 {
+namespace core
+{
+class KdTree;
+} // namespace core
+
 namespace odometry
 {
 
@@ -130,6 +135,9 @@ template <typename PointT> struct PreparedFrame {
   /** \brief GICP covariances indexed like the cloud; null = the registration computes
    * them (once: they are kept for the frame's turn as target). */
   std::shared_ptr<Covariances> covariances;
+  /** \brief A kd-tree over the cloud (PointWeightEstimation's); null = the
+   * registration builds one (once: it is kept for the frame's turn as target). */
+  std::shared_ptr<const core::KdTree> tree;
   /** \brief Per-point weights in [0, 1] indexed like the cloud; null = unweighted. */
   std::shared_ptr<const std::vector<float>> weights;
 };

@@ -13,6 +13,7 @@
 
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/kdtree.h>
+#include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/io/sequence.h>
 #include <pcl_wgicp/sim/lidar_simulator.h>
 
@@ -126,14 +127,20 @@ struct CloudFeatures {
 };
 
 /** \brief Neighbourhoods, covariances and geometric network inputs of a finite cloud,
- * exactly as PointWeightEstimation<pcl::PointXYZ> computes them.
+ * the inputs exactly as PointWeightEstimation<pcl::PointXYZ> computes them for a
+ * model with these features. The k-neighbour covariances are computed for every
+ * point either way (training registers with all of them); with
+ * FeatureNeighbourhood::cells `eigen` and the shape features come from the cell
+ * blocks (core/cell_neighbourhoods.h).
  * \return false (and a reason in error) when the cloud has fewer than k points */
 bool computeCloudFeatures(const Cloud& cloud,
                           int k,
                           double covariance_epsilon,
                           int threads,
                           CloudFeatures& out,
-                          std::string& error);
+                          std::string& error,
+                          core::FeatureNeighbourhood neighbourhood
+                          = core::FeatureNeighbourhood::nearest);
 
 /** \brief A simulated drive: scene seed and ego path. */
 struct SimulatedDrive {

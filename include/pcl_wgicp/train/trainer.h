@@ -56,7 +56,10 @@ struct TrainerOptions {
   double max_minutes = 0.0; ///< stop after this wall time (0 = no limit)
   std::vector<int> frame_steps{ 1, 2, 3 }; ///< pairs (t, t + s)
   // --- registration (training and validation) ---
-  int k_neighbours = 20;        ///< covariance neighbourhood
+  int k_neighbours = 20; ///< covariance neighbourhood
+  /** \brief Where the network's shape features come from: the cell blocks (default;
+   * the weights then cost no k-NN search at inference) or the k nearest neighbours. */
+  core::FeatureNeighbourhood feature_neighbourhood = core::FeatureNeighbourhood::cells;
   int soft_correspondences = 3; ///< k_d
   double soft_scale = 0.5;      ///< tau, metres
   double max_correspondence_distance = 1.5;
