@@ -18,6 +18,7 @@
 
 #include <pcl_wgicp/common/atomic_file.h>
 #include <pcl_wgicp/common/threads.h>
+#include <pcl_wgicp/core/cell_neighbourhoods.h>
 #include <pcl_wgicp/core/model_io.h>
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/core/weighted_gicp.h>
@@ -112,8 +113,9 @@ msSince(Clock::time_point t0)
 struct Frame {
   pcl_wgicp::train::Cloud::Ptr cloud;
   pcl_wgicp::train::CloudFeatures features;
-  std::vector<float> learned; // deployed weights of the model
-  double ms_neighbourhoods = 0.0;
+  std::vector<float> learned;     // deployed weights of the model
+  double ms_neighbourhoods = 0.0; // k = 20 covariances of every point
+  double ms_first_stage = 0.0;    // a cell model's features (0 for a k-NN model)
   double ms_network = 0.0;
 };
 
@@ -199,13 +201,21 @@ struct RunResult {
   pcl_wgicp::PoseVector estimate;
 };
 
+/** The methods that run on the model's weights. */
+bool
+usesModel(const Method& m)
+{
+  return m.kind == "learned" || m.kind == "learned_rank" || m.kind == "adaptive";
+}
+
 RunResult
 runOdometry(const Method& m,
             const std::vector<Frame>& frames,
             const pcl_wgicp::train::Sequence& seq,
             double tau,
             double max_corr,
-            int threads)
+            int threads,
+            bool two_stages)
 {
   pcl_wgicp::odometry::OdometryOptions options;
   options.voxel_size = 0.0; // the sequences are downsampled
@@ -225,7 +235,9 @@ runOdometry(const Method& m,
   for (std::size_t i = 0; i < frames.size(); ++i) {
     pcl_wgicp::odometry::PreparedFrame<pcl::PointXYZ> frame;
     frame.cloud = frames[i].cloud;
-    if (!pcl_gicp) // pcl::GICP computes its own covariances (timed in its alignment)
+    // pcl::GICP computes its own covariances (timed in its alignment); so does ours
+    // for the kept points when a cell model's weights run as deployed (two stages).
+    if (!pcl_gicp && !(two_stages && usesModel(m)))
       frame.covariances = frames[i].features.covariances;
     std::vector<float> weights = weightsFor(m, frames[i], i);
     if (!weights.empty())
@@ -398,6 +410,8 @@ main(int argc, char** argv)
         || with_intensity)
       failWith(model_path
                + ": the model needs features other than the 10 geometric ones");
+    const bool two_stages
+        = neighbourhood == pcl_wgicp::core::FeatureNeighbourhood::cells;
     pcl_wgicp::core::WeightNetwork<float> network
         = pcl_wgicp::core::makeNetwork<float>(model);
     network.setNumberOfThreads(threads);
@@ -509,21 +523,34 @@ main(int argc, char** argv)
                   *f.cloud, 20, 1e-3, threads, f.features, error, neighbourhood))
             failWith(seq.name + " frame " + std::to_string(i) + ": " + error);
           f.ms_neighbourhoods = msSince(t0);
+          if (two_stages) { // computeCloudFeatures also did this: time it alone
+            std::vector<pcl_wgicp::core::NeighbourhoodEigen> eigen;
+            t0 = Clock::now();
+            pcl_wgicp::core::computeCellNeighbourhoods(
+                f.features.points, pcl_wgicp::core::kFeatureCellSize, threads, eigen);
+            f.ms_first_stage = msSince(t0);
+            f.ms_neighbourhoods = std::max(0.0, f.ms_neighbourhoods - f.ms_first_stage);
+          }
           t0 = Clock::now();
           f.learned = pcl_wgicp::train::deployedWeights(network, f.features.features);
           f.ms_network = msSince(t0);
         }
         for (const Method& m : methods) {
-          const RunResult run = runOdometry(m, frames, seq, tau, max_corr, threads);
+          const RunResult run
+              = runOdometry(m, frames, seq, tau, max_corr, threads, two_stages);
           Summary& s = summaries[dataset.first][m.label()];
           for (std::size_t i = 1; i < frames.size(); ++i) {
             const FrameResult& r = run.frames[i - 1];
-            const bool learned = m.kind == "learned" || m.kind == "learned_rank"
-                                 || m.kind == "adaptive";
+            const bool learned = usesModel(m);
             const double dropped = droppedFraction(m, frames[i].learned);
-            // pcl::GICP computes its own neighbourhoods, inside its alignment time.
-            const double ms_neighbourhoods
-                = m.kind == "pcl" ? 0.0 : frames[i].ms_neighbourhoods;
+            // pcl::GICP computes its own neighbourhoods, inside its alignment time;
+            // with two stages the model's methods pay the first stage here and the kept
+            // points' covariances inside the alignment.
+            double ms_neighbourhoods = frames[i].ms_neighbourhoods;
+            if (m.kind == "pcl")
+              ms_neighbourhoods = 0.0;
+            else if (two_stages && learned)
+              ms_neighbourhoods = frames[i].ms_first_stage;
             s.dropped += dropped;
             s.rpe_t.push_back(r.rpe_t);
             s.rpe_r.push_back(r.rpe_r);

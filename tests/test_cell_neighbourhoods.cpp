@@ -42,11 +42,14 @@ scene(std::uint32_t seed, std::size_t scattered = 300)
   return pts;
 }
 
-/** The block covariance of point i by brute force: every finite point whose cell
+/** The block of point i by brute force: every finite point whose cell
  * (floor((p - origin) / cell), origin the first finite point) is within one cell of
- * point i's along each axis. */
+ * point i's along each axis; its covariance, and its centroid in `mean`. */
 Eigen::Matrix3d
-bruteForceBlock(const KdTree::Points& pts, std::size_t i, double cell)
+bruteForceBlock(const KdTree::Points& pts,
+                std::size_t i,
+                double cell,
+                Eigen::Vector3d* centroid = nullptr)
 {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (const auto& p : pts)
@@ -66,6 +69,8 @@ bruteForceBlock(const KdTree::Points& pts, std::size_t i, double cell)
   for (const auto& m : members)
     mean += m;
   mean /= static_cast<double>(members.size());
+  if (centroid)
+    *centroid = mean;
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for (const auto& m : members)
     cov += (m - mean) * (m - mean).transpose();
@@ -79,13 +84,20 @@ TEST(CellNeighbourhoods, EqualTheBruteForceBlockCovariance)
   KdTree::Points pts = scene(3);
   pts[17] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
   std::vector<NeighbourhoodEigen> eigen;
-  computeCellNeighbourhoods(pts, kFeatureCellSize, 2, eigen);
+  std::vector<double> offsets;
+  computeCellNeighbourhoods(pts, kFeatureCellSize, 2, eigen, &offsets);
   ASSERT_EQ(eigen.size(), pts.size());
+  ASSERT_EQ(offsets.size(), pts.size());
   for (std::size_t i = 0; i < pts.size(); i += 7) {
     if (!pts[i].allFinite())
       continue;
+    Eigen::Vector3d centroid;
     const NeighbourhoodEigen expected
-        = decomposeCovariance(bruteForceBlock(pts, i, kFeatureCellSize));
+        = decomposeCovariance(bruteForceBlock(pts, i, kFeatureCellSize, &centroid));
+    ASSERT_NEAR(offsets[i],
+                std::abs(eigen[i].normal.dot(pts[i].cast<double>() - centroid)),
+                1e-9)
+        << "plane offset of point " << i;
     for (int j = 0; j < 3; ++j)
       ASSERT_NEAR(eigen[i].eigenvalues[j], expected.eigenvalues[j], 1e-9)
           << "point " << i << " eigenvalue " << j;
@@ -96,6 +108,7 @@ TEST(CellNeighbourhoods, EqualTheBruteForceBlockCovariance)
   }
   // The invalid point: the default entry.
   EXPECT_EQ(eigen[17].eigenvalues, Eigen::Vector3d::Zero());
+  EXPECT_EQ(offsets[17], 0.0);
 }
 
 TEST(CellNeighbourhoods, SeeGroundWallsAndPoleAsTheyAre)
@@ -112,7 +125,8 @@ TEST(CellNeighbourhoods, SeeGroundWallsAndPoleAsTheyAre)
   for (std::size_t i = 0; i < 1500; ++i) {
     if (!ground(i) || (pts[i].head<2>() - Eigen::Vector2f(3.3f, 2.2f)).norm() < 3.0f)
       continue;
-    computePointFeatures(pts[i].cast<double>(), eigen[i].eigenvalues, eigen[i].normal, f.data());
+    computePointFeatures(
+        pts[i].cast<double>(), eigen[i].eigenvalues, eigen[i].normal, f.data());
     EXPECT_LT(f[6], 1e-3) << "scattering of ground point " << i;
     EXPECT_GT(f[7], 0.99) << "|n.z| of ground point " << i;
     ++checked;
@@ -124,6 +138,15 @@ TEST(CellNeighbourhoods, SeeGroundWallsAndPoleAsTheyAre)
       computePointFeatures(
           pts[i].cast<double>(), eigen[i].eigenvalues, eigen[i].normal, f.data());
       EXPECT_LT(f[7], 0.05) << "|n.z| of wall point " << i;
+    }
+  // The pole's points are far from the plane of a ground block they fall in; the
+  // ground's own points are on it.
+  std::vector<double> offsets;
+  computeCellNeighbourhoods(pts, kFeatureCellSize, 1, eigen, &offsets);
+  for (std::size_t i = 0; i < 1500; ++i)
+    if (ground(i) && std::abs(pts[i].y()) < 3.0f
+        && (pts[i].head<2>() - Eigen::Vector2f(3.3f, 2.2f)).norm() > 3.0f) {
+      EXPECT_LT(offsets[i], 0.05) << "ground point " << i;
     }
   // Pole points above the ground's block: linear.
   for (std::size_t i = 3100; i < 3300; ++i)
@@ -189,6 +212,9 @@ TEST(CellNeighbourhoods, FeatureNamesSayWhichNeighbourhood)
   EXPECT_EQ(nb, FeatureNeighbourhood::cells);
   EXPECT_FALSE(intensity);
   EXPECT_EQ(pointFeatureNames(false, FeatureNeighbourhood::cells)[4], "cell_linearity");
+  EXPECT_EQ(
+      pointFeatureNames(false, FeatureNeighbourhood::cells)[kCellPlaneOffsetFeature],
+      "cell_plane_offset");
   ASSERT_TRUE(parseFeatureNames(pointFeatureNames(true), nb, intensity));
   EXPECT_EQ(nb, FeatureNeighbourhood::nearest);
   EXPECT_TRUE(intensity);

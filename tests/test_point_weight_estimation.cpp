@@ -222,13 +222,15 @@ TEST(PointWeightEstimation, CellModelNeedsNoNeighbourSearch)
   for (const auto& p : *cloud)
     points.push_back(p.getVector3fMap());
   std::vector<core::NeighbourhoodEigen> eigen;
-  core::computeCellNeighbourhoods(points, core::kFeatureCellSize, 1, eigen);
+  std::vector<double> offsets;
+  core::computeCellNeighbourhoods(points, core::kFeatureCellSize, 1, eigen, &offsets);
   const Eigen::MatrixXf& x = est.getFeatures();
   ASSERT_EQ(x.cols(), 3000);
   std::vector<float> f(10);
   for (int i = 0; i < 3000; i += 11) {
     core::computePointFeatures(
         points[i].cast<double>(), eigen[i].eigenvalues, eigen[i].normal, f.data());
+    f[core::kCellPlaneOffsetFeature] = static_cast<float>(offsets[i]);
     for (int r = 0; r < 10; ++r)
       ASSERT_EQ(x(r, i), f[r]) << "feature " << r << " of point " << i;
   }

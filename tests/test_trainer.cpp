@@ -444,8 +444,14 @@ TEST(DefaultModel, LoadsValidatesAndRuns)
   core::Model model;
   ASSERT_NO_THROW(model = core::loadModel(path));
   EXPECT_NO_THROW(core::validateModel(model, path));
-  EXPECT_EQ(model.feature_names, core::pointFeatureNames(false));
+  // The default model is a cell model (two stages); the previous, nearest-neighbour
+  // model ships beside it.
+  EXPECT_EQ(model.feature_names,
+            core::pointFeatureNames(false, core::FeatureNeighbourhood::cells));
   EXPECT_EQ(model.architecture, core::NetworkArchitecture());
+  core::Model knn;
+  ASSERT_NO_THROW(knn = core::loadModel(resolveModelPath("wgicp_knn.wgnn")));
+  EXPECT_EQ(knn.feature_names, core::pointFeatureNames(false));
   EXPECT_NE(model.description.find("wgicp_train"), std::string::npos);
 
   const auto seq = tinyDrive(23, 1);

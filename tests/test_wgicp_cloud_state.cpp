@@ -103,8 +103,10 @@ TEST(WgicpCloudState, SwapNeedsBothClouds)
   EXPECT_FALSE(reg.getInputTarget());
 }
 
-// PointWeightEstimation's tree and covariances go to the registration: the same
-// result as computing them there, and the registration builds no tree of its own.
+// A nearest-neighbour model's PointWeightEstimation (the shipped wgicp_knn model) hands
+// its tree and covariances to the registration: the same result as computing them
+// there, and the registration builds no tree of its own. (The default, cell model
+// builds neither: WgicpCloudState.RejectionComputesCovariancesOnlyForKeptPoints.)
 TEST(WgicpCloudState, WeightEstimationHandsOverTreeAndCovariances)
 {
   const std::vector<Cloud::Ptr> scans = makeSequence();
@@ -116,6 +118,7 @@ TEST(WgicpCloudState, WeightEstimationHandsOverTreeAndCovariances)
   handed.setInputTarget(scans[0]);
   for (int c = 0; c < 2; ++c) {
     pcl_wgicp::PointWeightEstimation<PointT> est;
+    est.setModel("wgicp_knn.wgnn");
     est.setInputCloud(scans[1 - c]);
     pcl::PointCloud<pcl_wgicp::PointWeight> weights;
     est.compute(weights);

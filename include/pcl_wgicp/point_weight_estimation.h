@@ -226,6 +226,7 @@ private:
   std::vector<int> feature_indices_;
   core::KdTree::Points points_;
   std::vector<core::NeighbourhoodEigen> eigen_;
+  std::vector<double> plane_offsets_; ///< a cell model's feature 6
   Eigen::VectorXf weights_;
 };
 

@@ -54,10 +54,13 @@ void
 computeCellNeighbourhoods(const KdTree::Points& points,
                           double cell,
                           int threads,
-                          std::vector<NeighbourhoodEigen>& eigen)
+                          std::vector<NeighbourhoodEigen>& eigen,
+                          std::vector<double>* plane_offsets)
 {
   const std::size_t n = points.size();
   eigen.assign(n, NeighbourhoodEigen());
+  if (plane_offsets)
+    plane_offsets->assign(n, 0.0);
   if (!(cell > 0.0) || !std::isfinite(cell))
     return;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
@@ -88,8 +91,10 @@ computeCellNeighbourhoods(const KdTree::Points& points,
   const std::uint64_t mask = (std::uint64_t(1) << kBits) - 1;
   const auto corner = [&](std::uint64_t key) {
     return Eigen::Vector3d(
-        origin.x() + cell * static_cast<double>(std::int64_t(key >> (2 * kBits)) - kBias),
-        origin.y() + cell * static_cast<double>(std::int64_t((key >> kBits) & mask) - kBias),
+        origin.x()
+            + cell * static_cast<double>(std::int64_t(key >> (2 * kBits)) - kBias),
+        origin.y()
+            + cell * static_cast<double>(std::int64_t((key >> kBits) & mask) - kBias),
         origin.z() + cell * static_cast<double>(std::int64_t(key & mask) - kBias));
   };
   for (std::size_t j = 0; j < keyed.size(); ++j) {
@@ -98,7 +103,8 @@ computeCellNeighbourhoods(const KdTree::Points& points,
       moments.emplace_back();
       first_point.push_back(static_cast<int>(j));
     }
-    const Eigen::Vector3d d = points[keyed[j].second].cast<double>() - corner(keys.back());
+    const Eigen::Vector3d d
+        = points[keyed[j].second].cast<double>() - corner(keys.back());
     CellMoments& m = moments.back();
     m.count += 1.0;
     m.sum += d;
@@ -106,11 +112,15 @@ computeCellNeighbourhoods(const KdTree::Points& points,
   }
   first_point.push_back(static_cast<int>(keyed.size()));
 
-  // Each cell's block: the moments of its 27 cells moved to its corner.
+  // Each cell's block: the moments of its 27 cells moved to its corner. Column (dx, dy)
+  // of the block starts at key + offset (a constant per column), so over the cells in
+  // key order each column's start only moves forward: one cursor per column, set by a
+  // binary search at the start of a task and advanced from there.
   const int cells = static_cast<int>(keys.size());
   const int block = 256;
   common::parallelFor((cells + block - 1) / block, threads, [&](int b) {
     const int end = std::min(cells, (b + 1) * block);
+    std::size_t cursor[9];
     for (int c = b * block; c < end; ++c) {
       const std::uint64_t key = keys[c];
       const std::int64_t x = std::int64_t(key >> (2 * kBits));
@@ -119,17 +129,25 @@ computeCellNeighbourhoods(const KdTree::Points& points,
       double count = 0.0;
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+      int column = 0;
       for (std::int64_t dx = -1; dx <= 1; ++dx)
-        for (std::int64_t dy = -1; dy <= 1; ++dy) {
+        for (std::int64_t dy = -1; dy <= 1; ++dy, ++column) {
           const std::uint64_t low = packKey(x + dx, y + dy, z - 1);
-          auto it = std::lower_bound(keys.begin(), keys.end(), low);
-          for (; it != keys.end() && *it <= low + 2; ++it) {
-            const CellMoments& m = moments[static_cast<std::size_t>(it - keys.begin())];
+          std::size_t& at = cursor[column];
+          if (c == b * block)
+            at = static_cast<std::size_t>(
+                std::lower_bound(keys.begin(), keys.end(), low) - keys.begin());
+          else
+            while (at < keys.size() && keys[at] < low)
+              ++at;
+          for (std::size_t it = at; it < keys.size() && keys[it] <= low + 2; ++it) {
+            const CellMoments& m = moments[it];
             const Eigen::Vector3d shift
                 = cell
-                  * Eigen::Vector3d(static_cast<double>(dx),
-                                    static_cast<double>(dy),
-                                    static_cast<double>(std::int64_t(*it & mask) - z));
+                  * Eigen::Vector3d(
+                      static_cast<double>(dx),
+                      static_cast<double>(dy),
+                      static_cast<double>(std::int64_t(keys[it] & mask) - z));
             // sum (d + s)(d + s)^T = outer + sum s^T + s sum^T + count s s^T
             count += m.count;
             sum += m.sum + m.count * shift;
@@ -140,8 +158,14 @@ computeCellNeighbourhoods(const KdTree::Points& points,
       const Eigen::Vector3d mean = sum / count;
       const Eigen::Matrix3d covariance = outer / count - mean * mean.transpose();
       const NeighbourhoodEigen e = decomposeCovariance(covariance);
-      for (int j = first_point[c]; j < first_point[c + 1]; ++j)
-        eigen[keyed[j].second] = e;
+      const Eigen::Vector3d centroid = corner(key) + mean;
+      for (int j = first_point[c]; j < first_point[c + 1]; ++j) {
+        const int i = keyed[j].second;
+        eigen[i] = e;
+        if (plane_offsets)
+          (*plane_offsets)[i]
+              = std::abs(e.normal.dot(points[i].cast<double>() - centroid));
+      }
     }
   });
 }

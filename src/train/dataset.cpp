@@ -247,15 +247,21 @@ computeCloudFeatures(const Cloud& cloud,
     error = "the cloud has non-finite points";
     return false;
   }
-  if (neighbourhood == core::FeatureNeighbourhood::cells)
+  const bool cells = neighbourhood == core::FeatureNeighbourhood::cells;
+  std::vector<double> plane_offsets;
+  if (cells)
     core::computeCellNeighbourhoods(
-        out.points, core::kFeatureCellSize, threads, out.eigen);
+        out.points, core::kFeatureCellSize, threads, out.eigen, &plane_offsets);
   out.features.resize(core::kNumGeometricFeatures, static_cast<Eigen::Index>(n));
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < n; ++i) {
+    float* column = out.features.col(static_cast<Eigen::Index>(i)).data();
     core::computePointFeatures(out.points[i].cast<double>(),
                                out.eigen[i].eigenvalues,
                                out.eigen[i].normal,
-                               out.features.col(static_cast<Eigen::Index>(i)).data());
+                               column);
+    if (cells)
+      column[core::kCellPlaneOffsetFeature] = static_cast<float>(plane_offsets[i]);
+  }
   return true;
 }
 

@@ -8,7 +8,8 @@
  *
  * Every point of a cell gets the eigen-decomposition of the same block's sample
  * covariance (divided by the count); a block with one point is degenerate (zero
- * eigenvalues, normal z), as core::decomposeCovariance gives it. The result does not
+ * eigenvalues, normal z), as core::decomposeCovariance gives it. Each point's own
+ * distance from the block's plane tells the points of a cell apart. The result does not
  * depend on the thread count or on the order of the points.
  */
 #pragma once
@@ -34,11 +35,16 @@ constexpr double kFeatureCellSize = 1.0;
  * \param[in] cell the cell side in metres (> 0)
  * \param[in] threads worker threads (0: all)
  * \param[out] eigen one entry per point
+ * \param[out] plane_offsets when given, one per point: |n . (p - mean)|, the point's
+ *            distance in metres from its block's best-fitting plane (n the block's
+ *            normal, mean its centroid); 0 for non-finite points. What tells apart the
+ *            points of one block (a car's points from the road's under it).
  */
 void computeCellNeighbourhoods(const KdTree::Points& points,
                                double cell,
                                int threads,
-                               std::vector<NeighbourhoodEigen>& eigen);
+                               std::vector<NeighbourhoodEigen>& eigen,
+                               std::vector<double>* plane_offsets = nullptr);
 
 } // namespace core
 } // namespace pcl_wgicp

@@ -55,7 +55,9 @@ enum class FeatureNeighbourhood {
    * names "linearity", "planarity", ... */
   nearest,
   /** The 3 x 3 x 3 block of 1 m cells around the point (core/cell_neighbourhoods.h),
-   * computed without a k-NN search: names "cell_linearity", "cell_planarity", ... */
+   * computed without a k-NN search: names "cell_linearity", "cell_planarity", ...;
+   * feature 6 is the point's distance from the block's plane, "cell_plane_offset"
+   * (metres), instead of the scattering, which 4 and 5 determine (4 + 5 + 6 = 1). */
   cells
 };
 
@@ -67,9 +69,10 @@ pointFeatureNames(bool with_intensity,
   std::vector<std::string> names = { "x", "y", "z", "range" };
   const std::string prefix
       = neighbourhood == FeatureNeighbourhood::cells ? "cell_" : "";
+  const bool cells = neighbourhood == FeatureNeighbourhood::cells;
   for (const char* shape : { "linearity",
                              "planarity",
-                             "scattering",
+                             cells ? "plane_offset" : "scattering",
                              "normal_z_abs",
                              "log_eigen_sum",
                              "curvature" })
@@ -133,6 +136,11 @@ computePointFeatures(const Eigen::Vector3d& point,
   out[7] = static_cast<Scalar>(std::abs(normal.z()));
   out[8] = static_cast<Scalar>(std::log(sum + kEigenSumFloor));
 }
+
+/** \brief The feature a cell model has in the place of the scattering: the point's
+ * distance from its block's plane, metres (core::computeCellNeighbourhoods); callers
+ * overwrite it after computePointFeatures. */
+constexpr int kCellPlaneOffsetFeature = 6;
 
 /** \brief The features of one point with intensity (numPointFeatures(true) values). */
 template <typename Scalar>

@@ -225,7 +225,8 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
   if (neighbourhood_ == core::FeatureNeighbourhood::cells) {
     // First stage only: no k-NN search; the registration computes the k-neighbour
     // covariances of the points the weights keep.
-    core::computeCellNeighbourhoods(points_, core::kFeatureCellSize, threads, eigen_);
+    core::computeCellNeighbourhoods(
+        points_, core::kFeatureCellSize, threads, eigen_, &plane_offsets_);
     covariances_.reset();
     tree_.reset();
   } else if (!computeNearestNeighbourhoods(threads)) {
@@ -246,14 +247,12 @@ PointWeightEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output
     const int i = feature_indices_[c];
     float* out = features_.col(static_cast<Eigen::Index>(c)).data();
     const Eigen::Vector3d p = points_[i].cast<double>();
+    core::computePointFeatures(p, eigen_[i].eigenvalues, eigen_[i].normal, out);
+    if (neighbourhood_ == core::FeatureNeighbourhood::cells)
+      out[core::kCellPlaneOffsetFeature] = static_cast<float>(plane_offsets_[i]);
     if (with_intensity_)
-      core::computePointFeatures(p,
-                                 eigen_[i].eigenvalues,
-                                 eigen_[i].normal,
-                                 weight_estimation_detail::intensityOf((*input_)[i]),
-                                 out);
-    else
-      core::computePointFeatures(p, eigen_[i].eigenvalues, eigen_[i].normal, out);
+      out[core::kNumGeometricFeatures]
+          = static_cast<float>(weight_estimation_detail::intensityOf((*input_)[i]));
   }
   if (!features_.allFinite()) { // e.g. an infinite intensity
     PCL_ERROR(
