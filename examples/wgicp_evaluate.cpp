@@ -183,10 +183,14 @@ weightsFor(const Method& m, const Frame& f, std::size_t frame_index)
     w.resize(n);
     for (auto& x : w)
       x = 0.99f + 0.01f * u(rng);
-  } else if (m.kind == "planarity") {
+  } else if (m.kind
+             == "planarity") { // of the k = 20 neighbourhood, whatever the model's
     w.resize(n);
-    for (std::size_t i = 0; i < n; ++i)
-      w[i] = 0.99f + 0.01f * f.features.features(5, static_cast<Eigen::Index>(i));
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d& l = f.features.eigen[i].eigenvalues; // ascending
+      const double planarity = l(2) > 0.0 ? (l(1) - l(0)) / l(2) : 0.0;
+      w[i] = 0.99f + 0.01f * static_cast<float>(planarity);
+    }
   }
   return w;
 }

@@ -236,9 +236,7 @@ computeCloudFeatures(const Cloud& cloud,
                                 covariance_epsilon,
                                 threads,
                                 *out.covariances,
-                                neighbourhood == core::FeatureNeighbourhood::nearest
-                                    ? &out.eigen
-                                    : nullptr)) {
+                                &out.eigen)) {
     error = "the cloud has " + std::to_string(tree.size())
             + " finite points, fewer than k = " + std::to_string(k);
     return false;
@@ -249,16 +247,16 @@ computeCloudFeatures(const Cloud& cloud,
   }
   const bool cells = neighbourhood == core::FeatureNeighbourhood::cells;
   std::vector<double> plane_offsets;
+  std::vector<core::NeighbourhoodEigen> cell_eigen;
   if (cells)
     core::computeCellNeighbourhoods(
-        out.points, core::kFeatureCellSize, threads, out.eigen, &plane_offsets);
+        out.points, core::kFeatureCellSize, threads, cell_eigen, &plane_offsets);
+  const std::vector<core::NeighbourhoodEigen>& shape = cells ? cell_eigen : out.eigen;
   out.features.resize(core::kNumGeometricFeatures, static_cast<Eigen::Index>(n));
   for (std::size_t i = 0; i < n; ++i) {
     float* column = out.features.col(static_cast<Eigen::Index>(i)).data();
-    core::computePointFeatures(out.points[i].cast<double>(),
-                               out.eigen[i].eigenvalues,
-                               out.eigen[i].normal,
-                               column);
+    core::computePointFeatures(
+        out.points[i].cast<double>(), shape[i].eigenvalues, shape[i].normal, column);
     if (cells)
       column[core::kCellPlaneOffsetFeature] = static_cast<float>(plane_offsets[i]);
   }

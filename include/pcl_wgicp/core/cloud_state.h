@@ -43,7 +43,7 @@ struct CloudState {
   /** \brief True when `covariances` were allocated by the registration and hold
    * entries only for the points that have taken part so far (the others are
    * core::uncomputedCovariance(), computed when a later alignment needs them). False
-   * for covariances handed in, which must be complete. */
+   * for covariances handed in, which must be finite wherever a point takes part. */
   bool covariances_partial = false;
 
   /** \brief Effective weights of the last preparation (explicit, else field, else 1).

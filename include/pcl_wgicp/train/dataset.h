@@ -120,7 +120,8 @@ struct CloudFeatures {
   core::KdTree::Points points;
   /** \brief Regularised GICP covariances (k neighbours), indexed like the cloud. */
   std::shared_ptr<core::Matrix3dVector> covariances;
-  /** \brief Raw neighbourhood eigen-decompositions, indexed like the cloud. */
+  /** \brief Raw k-neighbour eigen-decompositions (of the covariances' neighbourhoods,
+   * whatever the features' neighbourhood), indexed like the cloud. */
   std::vector<core::NeighbourhoodEigen> eigen;
   /** \brief Network inputs, core::numPointFeatures(false) x N (no intensity). */
   Eigen::MatrixXf features;
@@ -130,8 +131,8 @@ struct CloudFeatures {
  * the inputs exactly as PointWeightEstimation<pcl::PointXYZ> computes them for a
  * model with these features. The k-neighbour covariances are computed for every
  * point either way (training registers with all of them); with
- * FeatureNeighbourhood::cells `eigen` and the shape features come from the cell
- * blocks (core/cell_neighbourhoods.h).
+ * FeatureNeighbourhood::cells the shape features come from the cell blocks
+ * (core/cell_neighbourhoods.h); `eigen` is the k neighbours' either way.
  * \return false (and a reason in error) when the cloud has fewer than k points */
 bool computeCloudFeatures(const Cloud& cloud,
                           int k,
