@@ -228,6 +228,17 @@ BM_WgicpScaling(benchmark::State& state)
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(p.source->size()));
 }
 
+/** n weights uniform in [0, 1), drawn from rng. */
+std::vector<float>
+randomWeights(std::size_t n, std::mt19937& rng)
+{
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<float> w(n);
+  for (auto& x : w)
+    x = u(rng);
+  return w;
+}
+
 void
 BM_WgicpRejection(benchmark::State& state)
 {
@@ -235,12 +246,8 @@ BM_WgicpRejection(benchmark::State& state)
     return;
   const Pair& p = voxelPair(250);
   std::mt19937 rng(3);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  std::vector<float> ws(p.source->size()), wt(p.target->size());
-  for (auto& w : ws)
-    w = u(rng);
-  for (auto& w : wt)
-    w = u(rng);
+  const std::vector<float> ws = randomWeights(p.source->size(), rng);
+  const std::vector<float> wt = randomWeights(p.target->size(), rng);
   WGICP reg;
   reg.setNumberOfThreads(1);
   reg.setInputSource(p.source);
@@ -258,25 +265,36 @@ BM_WgicpRejection(benchmark::State& state)
       = static_cast<double>(reg.getActiveSourceIndices().size());
 }
 
-// An odometry loop over alternating frames: swapSourceAndTarget() makes the last
-// source the next target, so each frame builds only its own tree and covariances
-// (compare with BM_WgicpTotal, which prepares both clouds).
+/** The frame-to-frame loop over the pair's two clouds, alternating:
+ * swapSourceAndTarget() makes the last source the next target, so each frame builds
+ * only its own tree and covariances. With weights (ws for the source cloud, wt for the
+ * target), each new frame brings its own and the registration rejects the given ratio.
+ */
 void
-BM_WgicpSwapOdometry(benchmark::State& state)
+swapLoop(benchmark::State& state,
+         const Pair& p,
+         unsigned threads,
+         double ratio = 0.0,
+         const std::vector<float>* ws = nullptr,
+         const std::vector<float>* wt = nullptr)
 {
-  if (noData(state))
-    return;
-  const Pair& p = voxelPair(static_cast<int>(state.range(0)));
   WGICP reg;
-  reg.setNumberOfThreads(static_cast<unsigned>(state.range(1)));
+  reg.setNumberOfThreads(threads);
+  reg.setRejectionRatio(ratio);
   reg.setInputSource(p.source);
   reg.setInputTarget(p.target);
+  if (ws && wt) {
+    reg.setSourceWeights(*ws);
+    reg.setTargetWeights(*wt);
+  }
   Cloud out;
   reg.align(out);
   bool next_is_target = true;
   for (auto _ : state) {
     reg.swapSourceAndTarget();
     reg.setInputSource(next_is_target ? p.target : p.source);
+    if (ws && wt)
+      reg.setSourceWeights(next_is_target ? *wt : *ws);
     next_is_target = !next_is_target;
     reg.align(out);
     benchmark::DoNotOptimize(reg.getFinalTransformation());
@@ -284,9 +302,21 @@ BM_WgicpSwapOdometry(benchmark::State& state)
   setPoints(state, p);
 }
 
-// The odometry loop of BM_WgicpSwapOdometry with random weights and rejection: each
-// new frame computes the k = 20 covariances of its kept points only, so the frame
-// time falls with the ratio (the learned pipeline's second stage).
+// An odometry loop over alternating frames (compare with BM_WgicpTotal, which prepares
+// both clouds).
+void
+BM_WgicpSwapOdometry(benchmark::State& state)
+{
+  if (noData(state))
+    return;
+  swapLoop(state,
+           voxelPair(static_cast<int>(state.range(0))),
+           static_cast<unsigned>(state.range(1)));
+}
+
+// The same loop with random weights and rejection: each new frame computes the k = 20
+// covariances of its kept points only, so the frame time falls with the ratio (the
+// learned pipeline's second stage).
 void
 BM_WgicpSwapRejection(benchmark::State& state)
 {
@@ -294,31 +324,14 @@ BM_WgicpSwapRejection(benchmark::State& state)
     return;
   const Pair& p = voxelPair(static_cast<int>(state.range(0)));
   std::mt19937 rng(3);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  std::vector<float> ws(p.source->size()), wt(p.target->size());
-  for (auto& w : ws)
-    w = u(rng);
-  for (auto& w : wt)
-    w = u(rng);
-  WGICP reg;
-  reg.setNumberOfThreads(static_cast<unsigned>(state.range(2)));
-  reg.setRejectionRatio(state.range(1) / 100.0);
-  reg.setInputSource(p.source);
-  reg.setInputTarget(p.target);
-  reg.setSourceWeights(ws);
-  reg.setTargetWeights(wt);
-  Cloud out;
-  reg.align(out);
-  bool next_is_target = true;
-  for (auto _ : state) {
-    reg.swapSourceAndTarget();
-    reg.setInputSource(next_is_target ? p.target : p.source);
-    reg.setSourceWeights(next_is_target ? wt : ws);
-    next_is_target = !next_is_target;
-    reg.align(out);
-    benchmark::DoNotOptimize(reg.getFinalTransformation());
-  }
-  setPoints(state, p);
+  const std::vector<float> ws = randomWeights(p.source->size(), rng);
+  const std::vector<float> wt = randomWeights(p.target->size(), rng);
+  swapLoop(state,
+           p,
+           static_cast<unsigned>(state.range(2)),
+           state.range(1) / 100.0,
+           &ws,
+           &wt);
 }
 
 } // namespace

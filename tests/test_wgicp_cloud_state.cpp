@@ -176,6 +176,16 @@ TEST(WgicpCloudState, RejectionComputesCovariancesOnlyForKeptPoints)
     for (std::size_t i = 0; i < scans[c]->size(); ++i)
       weights[c].push_back(static_cast<float>((i * 7919 + c * 104729) % 1000)
                            / 1000.0f);
+  // A registration of scan `source` against scan `target` that rejects by the weights.
+  const auto setUp
+      = [&](WGICP& r, int source, int target, double ratio, unsigned threads) {
+          r.setNumberOfThreads(threads);
+          r.setRejectionRatio(ratio);
+          r.setInputSource(scans[source]);
+          r.setInputTarget(scans[target]);
+          r.setSourceWeights(weights[source]);
+          r.setTargetWeights(weights[target]);
+        };
   WGICP full; // every covariance computed up front, then handed in
   full.setNumberOfThreads(2);
   full.setInputSource(scans[1]);
@@ -191,12 +201,7 @@ TEST(WgicpCloudState, RejectionComputesCovariancesOnlyForKeptPoints)
   ASSERT_TRUE(full.hasConverged());
 
   WGICP reg;
-  reg.setNumberOfThreads(2);
-  reg.setRejectionRatio(0.5);
-  reg.setInputSource(scans[1]);
-  reg.setInputTarget(scans[0]);
-  reg.setSourceWeights(weights[1]);
-  reg.setTargetWeights(weights[0]);
+  setUp(reg, 1, 0, 0.5, 2);
   reg.align(out);
   ASSERT_TRUE(reg.hasConverged());
   EXPECT_EQ(reg.getFinalTransformation(), full.getFinalTransformation());
@@ -216,12 +221,7 @@ TEST(WgicpCloudState, RejectionComputesCovariancesOnlyForKeptPoints)
   // Partial covariances handed to another registration are accepted where it needs
   // them (the same active set).
   WGICP handed;
-  handed.setNumberOfThreads(1);
-  handed.setRejectionRatio(0.5);
-  handed.setInputSource(scans[1]);
-  handed.setInputTarget(scans[0]);
-  handed.setSourceWeights(weights[1]);
-  handed.setTargetWeights(weights[0]);
+  setUp(handed, 1, 0, 0.5, 1);
   handed.setSourceCovariances(reg.getSourceCovariances());
   handed.setTargetCovariances(reg.getTargetCovariances());
   handed.align(out);
@@ -244,12 +244,7 @@ TEST(WgicpCloudState, RejectionComputesCovariancesOnlyForKeptPoints)
   ASSERT_TRUE(reg.hasConverged());
   EXPECT_EQ(counted(*reg.getTargetCovariances()), reg.getCore().target().active.size());
   WGICP fresh;
-  fresh.setNumberOfThreads(2);
-  fresh.setRejectionRatio(0.25);
-  fresh.setInputSource(scans[2]);
-  fresh.setInputTarget(scans[1]);
-  fresh.setSourceWeights(weights[2]);
-  fresh.setTargetWeights(weights[1]);
+  setUp(fresh, 2, 1, 0.25, 2);
   fresh.align(out);
   EXPECT_EQ(reg.getFinalTransformation(), fresh.getFinalTransformation());
 }
