@@ -67,9 +67,8 @@ pointFeatureNames(bool with_intensity,
                   FeatureNeighbourhood neighbourhood = FeatureNeighbourhood::nearest)
 {
   std::vector<std::string> names = { "x", "y", "z", "range" };
-  const std::string prefix
-      = neighbourhood == FeatureNeighbourhood::cells ? "cell_" : "";
   const bool cells = neighbourhood == FeatureNeighbourhood::cells;
+  const std::string prefix = cells ? "cell_" : "";
   for (const char* shape : { "linearity",
                              "planarity",
                              cells ? "plane_offset" : "scattering",
