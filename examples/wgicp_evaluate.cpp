@@ -296,8 +296,8 @@ struct Band {
 };
 
 /** Error against rejection ratio, one panel per data set: mean (line, dots) and the
- * seeds' range (bars) of each kind, plain GICP dashed. The format follows the extension
- * (.svg, .png, .pdf). */
+ * seeds' range (bars) of each kind, plain GICP dashed; the legend in the first panel.
+ * The format follows the extension (.svg, .png, .pdf). */
 void
 writeSvg(
     const std::string& path,
@@ -318,6 +318,10 @@ writeSvg(
     p.setLabels(datasets[d], "rejected points (%)", "mean translational RPE (cm)");
     p.setIncludeZeroY(true);
     p.setXRange(-3.0, 78.0);
+    // The panels share their series and colours: one legend, in the first panel, so no
+    // other panel hides a curve under it.
+    if (d > 0)
+      p.setLegendPlace(plot::LegendPlace::NONE);
     p.addReferenceLine(
         plain.at(datasets[d]), "plain GICP", plot::Colour{ 0.0, 0.0, 0.0 });
     std::size_t k = 0;
