@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
-"""Paired comparison of two weight models from two wgicp_evaluate runs on the same frames.
+"""Paired comparison of two weight models from two runs on the same frames.
 
   scripts/compare_models.py <run A>/per_frame.csv <run B>/per_frame.csv [--label-a A --label-b B]
+
+The runs are two wgicp_evaluate outputs (-model A, -model B), or two scripts/traffic.sh
+outputs (MODEL=A OUT=a, MODEL=B OUT=b; there every method but plain and pcl::GICP uses the
+model).
 
 For every data set and every method that uses the model (learned r, learned_rank r, adaptive
 w < t), matched frame by frame: mean translational RPE of each run in cm, and the mean paired
@@ -21,11 +25,17 @@ MODEL_KINDS = {"learned", "learned_rank", "adaptive"}
 
 
 def load(path):
+    """{(data set, method): {(sequence, frame): (RPE in m, kind)}} of either format."""
     rows = defaultdict(dict)
     with open(path, newline="") as f:
         for r in csv.DictReader(f):
-            key = (r["dataset"], r["method"])
-            rows[key][(r["sequence"], int(r["frame"]))] = (float(r["rpe_t_m"]), r["kind"])
+            if "scenario" in r:  # scripts/traffic.py
+                kind = "plain" if r["method"] in ("plain", "pcl::GICP") else "learned"
+                rows[(r["scenario"], r["method"])][(r["drive"], int(r["pair"]))] = (
+                    float(r["rpe_t_cm"]) / 100.0, kind)
+            else:  # wgicp_evaluate
+                key = (r["dataset"], r["method"])
+                rows[key][(r["sequence"], int(r["frame"]))] = (float(r["rpe_t_m"]), r["kind"])
     return rows
 
 

@@ -8,6 +8,9 @@
 # rejection (weights below 0.45), and pcl::GeneralizedIterativeClosestPoint. Writes
 # docs/results/traffic/{summary.md,per_frame.csv} through scripts/traffic.py.
 #   bash scripts/traffic.sh [data folder]      (about 5 minutes)
+# MODEL=<file|name> weights with another model (default wgicp_default.wgnn), OUT=<folder>
+# writes elsewhere (default docs/results/traffic); scripts/compare_models.py compares the
+# per_frame.csv of two such runs pair by pair.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${1:-${PCL_WGICP_DATA_DIR:-../shared/data}}
@@ -17,7 +20,8 @@ BIN=build/examples
 for p in wgicp_simulate wgicp_odometry; do
   [ -x "$BIN/$p" ] || cmake --build build -j"$(nproc)" --target "$p"
 done
-OUT=docs/results/traffic
+OUT=${OUT:-docs/results/traffic}
+MODEL=${MODEL:-wgicp_default.wgnn}
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 mkdir -p "$OUT"
@@ -29,7 +33,7 @@ for d in "${drives[@]}"; do
     echo "seed $seed ($trajectory), traffic $traffic" >&2
     "$BIN/wgicp_simulate" -out "$seq" -frames 40 -trajectory "$POSES/$trajectory" \
       -start "$start" -seed "$seed" -sweep 0.1 -traffic "$traffic" > /dev/null 2>&1
-    common=("$seq/velodyne" -voxel 0.5 -threads 2 -deskew on -model wgicp_default.wgnn)
+    common=("$seq/velodyne" -voxel 0.5 -threads 2 -deskew on -model "$MODEL")
     "$BIN/wgicp_odometry" "${common[@]}" -rejection 0.25 -compare -out "$seq/r25" > /dev/null 2>&1
     "$BIN/wgicp_odometry" "${common[@]}" -rejection 0.5 -out "$seq/r50" > /dev/null 2>&1
     "$BIN/wgicp_odometry" "${common[@]}" -rejection_threshold 0.45 -out "$seq/adaptive" \
