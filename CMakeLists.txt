@@ -8,8 +8,13 @@ option(PCL_WGICP_BUILD_BENCHMARKS "Build the Google Benchmark suites" OFF)
 option(PCL_WGICP_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
 option(PCL_WGICP_UNITY_BUILD "Compile the library's files in batches (a faster clean build)" ON)
+set(PCL_WGICP_UNITY_BATCH_SIZE 32 CACHE STRING
+    "Library files per unity batch (fewer batches: PCL's and Eigen's headers parsed fewer times)")
 option(PCL_WGICP_UNITY_TESTS "Compile the tests in batches into one executable (else one per file)" ON)
+set(PCL_WGICP_UNITY_TESTS_BATCH_SIZE 22 CACHE STRING "Test files per unity batch")
 option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+option(PCL_WGICP_PRECOMPILED_HEADERS
+       "Parse PCL's, Eigen's and GoogleTest's headers once per target (precompiled headers)" ON)
 # The sanitizer stage of CI (scripts/sanitizers.sh ci) instruments this part only: the PCL-free
 # registration core, the network, the parallel loops and every reader of untrusted input.
 option(PCL_WGICP_CORE_ONLY
@@ -36,8 +41,12 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(PCL_WGICP_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   find_program(PCL_WGICP_CCACHE ccache)
   if(PCL_WGICP_CCACHE)
-    set(CMAKE_C_COMPILER_LAUNCHER ${PCL_WGICP_CCACHE})
-    set(CMAKE_CXX_COMPILER_LAUNCHER ${PCL_WGICP_CCACHE})
+    # ccache caches compiles that use a precompiled header only with these sloppinesses.
+    set(PCL_WGICP_CCACHE_LAUNCHER ${CMAKE_COMMAND} -E env
+        CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+        ${PCL_WGICP_CCACHE})
+    set(CMAKE_C_COMPILER_LAUNCHER ${PCL_WGICP_CCACHE_LAUNCHER})
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${PCL_WGICP_CCACHE_LAUNCHER})
   endif()
 endif()
 
@@ -77,6 +86,18 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<OR:$<BOOL:${PCL_WGICP_UNITY_BUILD}>,$<BOOL:${PCL_WGICP_UNITY_TESTS}>>>:-Wno-subobject-linkage>
   $<$<BOOL:${PCL_WGICP_WERROR}>:-Werror>)
 
+# Precompiled headers: the third-party headers every translation unit parses. The library's
+# own headers stay out of the library's set (its instantiation units define macros before
+# including them); programs and tests also precompile the registration's public header.
+set(PCL_WGICP_PCH_HEADERS <pcl/point_cloud.h> <pcl/point_types.h> <Eigen/Core>
+    <Eigen/Geometry> <Eigen/StdVector> <algorithm> <cmath> <functional> <memory> <string>
+    <vector>)
+function(pcl_wgicp_precompile target)
+  if(PCL_WGICP_PRECOMPILED_HEADERS)
+    target_precompile_headers(${target} PRIVATE ${PCL_WGICP_PCH_HEADERS} ${ARGN})
+  endif()
+endfunction()
+
 file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(PCL_WGICP_CORE_ONLY)
   string(REPLACE ";" "|" PCL_WGICP_CORE_ONLY_REGEX "${PCL_WGICP_CORE_ONLY_MODULES}")
@@ -91,13 +112,15 @@ add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 # explicit-instantiation units stay alone: each defines PCL_WGICP_COMPILING_INSTANTIATIONS
 # before its first include to get the template bodies.
 if(PCL_WGICP_UNITY_BUILD)
-  set_target_properties(pcl_wgicp PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+  set_target_properties(pcl_wgicp PROPERTIES UNITY_BUILD ON
+                        UNITY_BUILD_BATCH_SIZE ${PCL_WGICP_UNITY_BATCH_SIZE})
   file(GLOB PCL_WGICP_INSTANTIATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/wgicp_*.cpp
        ${CMAKE_CURRENT_SOURCE_DIR}/src/point_weight_estimation.cpp)
   set_source_files_properties(${PCL_WGICP_INSTANTIATION_SOURCES} PROPERTIES
                               SKIP_UNITY_BUILD_INCLUSION ON)
 endif()
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
+pcl_wgicp_precompile(pcl_wgicp)
 target_include_directories(pcl_wgicp PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -1,9 +1,17 @@
 find_package(benchmark REQUIRED)
 # Every bench/bench_<suite>.cpp is one Google Benchmark executable.
 file(GLOB PCL_WGICP_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+# The suites share one precompiled header, built with the first of them.
+set(owner "")
 foreach(source ${PCL_WGICP_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_warnings benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE PCL_WGICP_DATA_DIR="${PCL_WGICP_DATA_DIR}")
+  if(PCL_WGICP_PRECOMPILED_HEADERS AND owner)
+    target_precompile_headers(${name} REUSE_FROM ${owner})
+  elseif(PCL_WGICP_PRECOMPILED_HEADERS)
+    pcl_wgicp_precompile(${name} <benchmark/benchmark.h> <pcl_wgicp/wgicp.h>)
+    set(owner ${name})
+  endif()
 endforeach()

@@ -20,6 +20,12 @@ if(PCL_WGICP_CORE_ONLY)
   endforeach()
 endif()
 
+# The tests' precompiled header (the core-only build has no PCL registration classes).
+set(PCL_WGICP_TEST_PCH_HEADERS <gtest/gtest.h>)
+if(NOT PCL_WGICP_CORE_ONLY)
+  list(APPEND PCL_WGICP_TEST_PCH_HEADERS <pcl_wgicp/wgicp.h> <pcl/io/pcd_io.h>)
+endif()
+
 function(pcl_wgicp_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_test_support pcl_wgicp_warnings
@@ -34,11 +40,20 @@ if(PCL_WGICP_UNITY_TESTS)
   # One executable, compiled in batches of test files: each test file keeps its helpers in
   # a namespace of its own, so the files of a batch do not see each other's.
   pcl_wgicp_add_test(pcl_wgicp_tests ${PCL_WGICP_TEST_SOURCES})
-  set_target_properties(pcl_wgicp_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  pcl_wgicp_precompile(pcl_wgicp_tests ${PCL_WGICP_TEST_PCH_HEADERS})
+  set_target_properties(pcl_wgicp_tests PROPERTIES UNITY_BUILD ON
+                        UNITY_BUILD_BATCH_SIZE ${PCL_WGICP_UNITY_TESTS_BATCH_SIZE})
 else()
   # Every tests/test_<unit>.cpp is one gtest executable.
+  set(owner "")
   foreach(source ${PCL_WGICP_TEST_SOURCES})
     get_filename_component(name ${source} NAME_WE)
     pcl_wgicp_add_test(${name} ${source})
+    if(PCL_WGICP_PRECOMPILED_HEADERS AND owner)
+      target_precompile_headers(${name} REUSE_FROM ${owner})
+    elseif(PCL_WGICP_PRECOMPILED_HEADERS)
+      pcl_wgicp_precompile(${name} ${PCL_WGICP_TEST_PCH_HEADERS})
+      set(owner ${name})
+    endif()
   endforeach()
 endif()

@@ -271,30 +271,29 @@ ImplicitPoseGradient::partialSourcePoints() const
 }
 
 Eigen::MatrixXd
-ImplicitPoseGradient::poseJacobianSourceWeights() const
+ImplicitPoseGradient::poseJacobian(const Eigen::MatrixXd& partial) const
 {
-  Eigen::MatrixXd partial = partialSourceWeights();
   if (!valid())
     return Eigen::MatrixXd::Zero(6, partial.cols());
   return -lu_.solve(partial);
+}
+
+Eigen::MatrixXd
+ImplicitPoseGradient::poseJacobianSourceWeights() const
+{
+  return poseJacobian(partialSourceWeights());
 }
 
 Eigen::MatrixXd
 ImplicitPoseGradient::poseJacobianTargetWeights() const
 {
-  Eigen::MatrixXd partial = partialTargetWeights();
-  if (!valid())
-    return Eigen::MatrixXd::Zero(6, partial.cols());
-  return -lu_.solve(partial);
+  return poseJacobian(partialTargetWeights());
 }
 
 Eigen::MatrixXd
 ImplicitPoseGradient::poseJacobianSourcePoints() const
 {
-  Eigen::MatrixXd partial = partialSourcePoints();
-  if (!valid())
-    return Eigen::MatrixXd::Zero(6, partial.cols());
-  return -lu_.solve(partial);
+  return poseJacobian(partialSourcePoints());
 }
 
 ImplicitPoseGradient::Gradients

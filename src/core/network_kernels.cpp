@@ -38,37 +38,42 @@ cpuHasAvx512()
   return has;
 }
 
+/** The operands of C = A B' (+ bias): A column-major with leading dimension lda,
+ * B'(p, j) = B[p * b_rs + j * b_cs], C column-major with leading dimension ldc; bias
+ * may be null. */
+struct Operands {
+  const float* A;
+  int lda;
+  const float* B;
+  int b_rs;
+  int b_cs;
+  const float* bias;
+  float* C;
+  int ldc;
+};
+
 /** C[:, j] = sum_p A[:, p] B(p, j) (+ bias) for an m-row tile of MV 16-float vectors
- * (the last one masked) and NR columns. B(p, j) = B[p * b_rs + j * b_cs]. */
+ * (the last one masked) and NR columns. */
 template <int MV, int NR>
 __attribute__((target("avx512f"))) inline void
-tileAvx512(int k,
-           const float* A,
-           int lda,
-           const float* B,
-           int b_rs,
-           int b_cs,
-           const float* bias,
-           float* C,
-           int ldc,
-           __mmask16 last)
+tileAvx512(int k, const Operands& o, __mmask16 last)
 {
   __m512 acc[NR][MV];
   _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v)
   {
     const __mmask16 mask = v + 1 == MV ? last : __mmask16(0xffff);
     const __m512 init
-        = bias ? _mm512_maskz_loadu_ps(mask, bias + 16 * v) : _mm512_setzero_ps();
+        = o.bias ? _mm512_maskz_loadu_ps(mask, o.bias + 16 * v) : _mm512_setzero_ps();
     _Pragma("GCC unroll 16") for (int j = 0; j < NR; ++j) acc[j][v] = init;
   }
   for (int p = 0; p < k; ++p) {
     __m512 a[MV];
     _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v) a[v]
-        = v + 1 == MV ? _mm512_maskz_loadu_ps(last, A + p * lda + 16 * v)
-                      : _mm512_loadu_ps(A + p * lda + 16 * v);
+        = v + 1 == MV ? _mm512_maskz_loadu_ps(last, o.A + p * o.lda + 16 * v)
+                      : _mm512_loadu_ps(o.A + p * o.lda + 16 * v);
     _Pragma("GCC unroll 16") for (int j = 0; j < NR; ++j)
     {
-      const __m512 b = _mm512_set1_ps(B[p * b_rs + j * b_cs]);
+      const __m512 b = _mm512_set1_ps(o.B[p * o.b_rs + j * o.b_cs]);
       _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v) acc[j][v]
           = _mm512_fmadd_ps(a[v], b, acc[j][v]);
     }
@@ -76,7 +81,7 @@ tileAvx512(int k,
   _Pragma("GCC unroll 16") for (int j = 0; j < NR; ++j)
       _Pragma("GCC unroll 16") for (int v = 0; v < MV; ++v)
   {
-    float* c = C + j * ldc + 16 * v;
+    float* c = o.C + j * o.ldc + 16 * v;
     if (v + 1 == MV)
       _mm512_mask_storeu_ps(c, last, acc[j][v]);
     else
@@ -84,43 +89,30 @@ tileAvx512(int k,
   }
 }
 
+/** The n columns of one m-row panel, NR at a time. */
 template <int MV>
 __attribute__((target("avx512f"))) void
-panelAvx512(int n,
-            int k,
-            const float* A,
-            int lda,
-            const float* B,
-            int b_rs,
-            int b_cs,
-            const float* bias,
-            float* C,
-            int ldc,
-            __mmask16 last)
+panelAvx512(int n, int k, Operands o, __mmask16 last)
 {
   constexpr int NR = MV >= 3 ? 4 : 8;
+  const float* B = o.B;
+  float* C = o.C;
   int j = 0;
-  for (; j + NR <= n; j += NR)
-    tileAvx512<MV, NR>(
-        k, A, lda, B + j * b_cs, b_rs, b_cs, bias, C + j * ldc, ldc, last);
-  for (; j < n; ++j)
-    tileAvx512<MV, 1>(
-        k, A, lda, B + j * b_cs, b_rs, b_cs, bias, C + j * ldc, ldc, last);
+  for (; j + NR <= n; j += NR) {
+    o.B = B + j * o.b_cs;
+    o.C = C + j * o.ldc;
+    tileAvx512<MV, NR>(k, o, last);
+  }
+  for (; j < n; ++j) {
+    o.B = B + j * o.b_cs;
+    o.C = C + j * o.ldc;
+    tileAvx512<MV, 1>(k, o, last);
+  }
 }
 
-/** C (m x n) = A (m x k) * B' (k x n) (+ bias), B'(p, j) = B[p * b_rs + j * b_cs]. */
+/** C (m x n) = A (m x k) * B' (k x n) (+ bias), in panels of 64 rows. */
 void
-productAvx512(int m,
-              int n,
-              int k,
-              const float* A,
-              int lda,
-              const float* B,
-              int b_rs,
-              int b_cs,
-              const float* bias,
-              float* C,
-              int ldc)
+productAvx512(int m, int n, int k, const Operands& whole)
 {
   for (int i = 0; i < m; i += 64) {
     const int rows = std::min(64, m - i);
@@ -128,21 +120,22 @@ productAvx512(int m,
     const int tail = rows - 16 * (mv - 1);
     const __mmask16 last
         = static_cast<__mmask16>(tail == 16 ? 0xffff : (1u << tail) - 1u);
-    const float* a = A + i;
-    const float* bi = bias ? bias + i : nullptr;
-    float* c = C + i;
+    Operands o = whole;
+    o.A = whole.A + i;
+    o.bias = whole.bias ? whole.bias + i : nullptr;
+    o.C = whole.C + i;
     switch (mv) {
     case 1:
-      panelAvx512<1>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      panelAvx512<1>(n, k, o, last);
       break;
     case 2:
-      panelAvx512<2>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      panelAvx512<2>(n, k, o, last);
       break;
     case 3:
-      panelAvx512<3>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      panelAvx512<3>(n, k, o, last);
       break;
     default:
-      panelAvx512<4>(n, k, a, lda, B, b_rs, b_cs, bi, c, ldc, last);
+      panelAvx512<4>(n, k, o, last);
       break;
     }
   }
@@ -204,17 +197,18 @@ product(const Eigen::Ref<const Eigen::Matrix<Scalar, -1, -1>>& A,
   if constexpr (std::is_same<Scalar, float>::value) {
     if (cpuHasAvx512()) {
       const int ldb = static_cast<int>(B.outerStride());
+      const Operands o{ A.data(),
+                        static_cast<int>(A.outerStride()),
+                        B.data(),
+                        transpose_b ? ldb : 1,
+                        transpose_b ? 1 : ldb,
+                        bias,
+                        C.data(),
+                        static_cast<int>(C.outerStride()) };
       productAvx512(static_cast<int>(C.rows()),
                     static_cast<int>(C.cols()),
                     static_cast<int>(A.cols()),
-                    A.data(),
-                    static_cast<int>(A.outerStride()),
-                    B.data(),
-                    transpose_b ? ldb : 1,
-                    transpose_b ? 1 : ldb,
-                    bias,
-                    C.data(),
-                    static_cast<int>(C.outerStride()));
+                    o);
       return;
     }
   }

@@ -34,51 +34,37 @@ using detail::readWholeFile;
 using detail::splitLines;
 using detail::splitWords;
 
+/** The T stored (in host byte order) at p, as a double. */
+template <typename T>
+double
+scalarAt(const std::uint8_t* p)
+{
+  T v;
+  std::memcpy(&v, p, sizeof v);
+  return static_cast<double>(v);
+}
+
 /** One scalar of a PCLPointCloud2 field, as a double (exact for every PCD type). */
 double
 readScalar(const std::uint8_t* p, std::uint8_t datatype)
 {
   switch (datatype) {
-  case pcl::PCLPointField::INT8: {
-    std::int8_t v;
-    std::memcpy(&v, p, 1);
-    return static_cast<double>(v);
-  }
-  case pcl::PCLPointField::UINT8: {
-    std::uint8_t v;
-    std::memcpy(&v, p, 1);
-    return static_cast<double>(v);
-  }
-  case pcl::PCLPointField::INT16: {
-    std::int16_t v;
-    std::memcpy(&v, p, 2);
-    return static_cast<double>(v);
-  }
-  case pcl::PCLPointField::UINT16: {
-    std::uint16_t v;
-    std::memcpy(&v, p, 2);
-    return static_cast<double>(v);
-  }
-  case pcl::PCLPointField::INT32: {
-    std::int32_t v;
-    std::memcpy(&v, p, 4);
-    return static_cast<double>(v);
-  }
-  case pcl::PCLPointField::UINT32: {
-    std::uint32_t v;
-    std::memcpy(&v, p, 4);
-    return static_cast<double>(v);
-  }
-  case pcl::PCLPointField::FLOAT32: {
-    float v;
-    std::memcpy(&v, p, 4);
-    return v;
-  }
-  case pcl::PCLPointField::FLOAT64: {
-    double v;
-    std::memcpy(&v, p, 8);
-    return static_cast<double>(v);
-  }
+  case pcl::PCLPointField::INT8:
+    return scalarAt<std::int8_t>(p);
+  case pcl::PCLPointField::UINT8:
+    return scalarAt<std::uint8_t>(p);
+  case pcl::PCLPointField::INT16:
+    return scalarAt<std::int16_t>(p);
+  case pcl::PCLPointField::UINT16:
+    return scalarAt<std::uint16_t>(p);
+  case pcl::PCLPointField::INT32:
+    return scalarAt<std::int32_t>(p);
+  case pcl::PCLPointField::UINT32:
+    return scalarAt<std::uint32_t>(p);
+  case pcl::PCLPointField::FLOAT32:
+    return scalarAt<float>(p);
+  case pcl::PCLPointField::FLOAT64:
+    return scalarAt<double>(p);
   default:
     return std::numeric_limits<double>::quiet_NaN();
   }

@@ -6,7 +6,6 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
-#include <pcl_wgicp/common/voxel_centroids.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
@@ -16,14 +15,15 @@
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
+#include "check_options.h"
+#include "local_map.h"
+
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/registration/gicp.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <deque>
-#include <type_traits>
 #include <utility>
 
 namespace pcl_wgicp
@@ -35,14 +35,6 @@ namespace
 {
 
 using Clock = std::chrono::steady_clock;
-
-/** Whether a point type has an intensity field. */
-template <typename P, typename = void> struct HasIntensity : std::false_type {
-};
-template <typename P>
-struct HasIntensity<P, std::void_t<decltype(std::declval<P&>().intensity)>>
-    : std::true_type {
-};
 
 double
 msSince(Clock::time_point start)
@@ -60,33 +52,24 @@ public:
   }
 };
 
+enum class Side { Source, Target };
+
+/** The frame's cloud, and the covariances, kd-tree and weights it brings, become the
+ * registration's source or target. */
+template <typename Registration, typename Frame>
 void
-checkOptions(const OdometryOptions& o)
+handOver(Registration& reg, const Frame& frame, Side side)
 {
-  if (!(o.voxel_size >= 0.0) || o.covariance_neighbours < 3
-      || o.soft_correspondences < 1 || !(o.soft_scale > 0.0)
-      || !(o.max_correspondence_distance > 0.0)
-      || !(o.rejection_ratio >= 0.0 && o.rejection_ratio < 1.0)
-      || !(o.rejection_threshold >= 0.0 && o.rejection_threshold < 1.0)
-      || !(o.motion_prior >= 0.0 && std::isfinite(o.motion_prior)) || o.threads < 0
-      || o.local_map_keyframes < 0 || !(o.keyframe_distance >= 0.0)
-      || !(o.keyframe_angle_deg >= 0.0) || !(o.frame_period > 0.0)
-      || o.deskew_passes < 1 || o.deskew_passes > 2 || !(o.sweep.period > 0.0))
-    throw OdometryError(
-        "OdometryOptions: voxel_size >= 0, covariance_neighbours >= 3, "
-        "soft_correspondences >= 1, soft_scale > 0, "
-        "max_correspondence_distance > 0, rejection_ratio and rejection_threshold "
-        "in [0, 1), a finite motion_prior >= 0, "
-        "threads >= 0, local_map_keyframes >= 0, keyframe_distance >= 0, "
-        "keyframe_angle_deg >= 0, sweep and frame periods > 0 and deskew_passes 1 or 2 "
-        "are required");
-  if (o.method == RegistrationMethod::PCL_GICP && o.motion_prior > 0.0)
-    throw OdometryError(
-        "OdometryOptions: pcl::GeneralizedIterativeClosestPoint has no motion prior");
-  if (o.method == RegistrationMethod::PCL_GICP && !o.model.empty())
-    throw OdometryError(
-        "OdometryOptions: pcl::GeneralizedIterativeClosestPoint takes no "
-        "weights (model)");
+  const bool source = side == Side::Source;
+  source ? reg.setInputSource(frame.cloud) : reg.setInputTarget(frame.cloud);
+  if (frame.covariances)
+    source ? reg.setSourceCovariances(frame.covariances)
+           : reg.setTargetCovariances(frame.covariances);
+  if (frame.tree)
+    source ? reg.setSourceSearchTree(frame.tree) : reg.setTargetSearchTree(frame.tree);
+  if (frame.weights)
+    source ? reg.setSourceWeights(*frame.weights)
+           : reg.setTargetWeights(*frame.weights);
 }
 
 } // namespace
@@ -101,15 +84,8 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
   /** The previous frame: the next alignment's target (frame-to-frame). */
   Frame target;
   Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
-  /** Scan-to-map: the recent keyframes (cloud in its own coordinates, pose T_0_k) and
-   * the local map built from them, in frame 0's coordinates. */
-  struct Keyframe {
-    typename Cloud::ConstPtr cloud;
-    std::shared_ptr<const std::vector<float>> weights; ///< null: unweighted
-    Eigen::Matrix4d pose;
-  };
-  std::deque<Keyframe> keyframes;
-  typename Cloud::Ptr map;
+  /** Scan-to-map: the recent keyframes and the local map built from them. */
+  LocalMap<PointT> local_map;
   /** The frame registered last. */
   Frame last;
   /** Deskewing: the motion is known (from the first registration on), and the raw
@@ -127,6 +103,8 @@ Odometry<PointT, Scalar>::Odometry(const OdometryOptions& options)
     : impl_(new Impl), options_(options)
 {
   checkOptions(options_);
+  impl_->local_map
+      = LocalMap<PointT>(options_.local_map_keyframes, options_.voxel_size);
   auto& reg = impl_->wgicp;
   reg.setNumberOfThreads(static_cast<unsigned int>(options_.threads));
   reg.setCorrespondenceRandomness(options_.covariance_neighbours);
@@ -158,8 +136,7 @@ Odometry<PointT, Scalar>::reset()
   records_.clear();
   impl_->target = Frame();
   impl_->velocity.setIdentity();
-  impl_->keyframes.clear();
-  impl_->map.reset();
+  impl_->local_map.clear();
   impl_->last = Frame();
   impl_->motion_known = false;
   impl_->first_raw.clear();
@@ -383,13 +360,7 @@ Odometry<PointT, Scalar>::align(const Frame& frame,
     T = reg.getFinalTransformation().template cast<double>();
   } else {
     auto& reg = impl_->wgicp;
-    reg.setInputSource(frame.cloud);
-    if (frame.covariances)
-      reg.setSourceCovariances(frame.covariances);
-    if (frame.tree)
-      reg.setSourceSearchTree(frame.tree);
-    if (frame.weights)
-      reg.setSourceWeights(*frame.weights);
+    handOver(reg, frame, Side::Source);
     // The target (previous frame, its tree, covariances and weights) is already in
     // place.
     reg.align(aligned, start.template cast<Scalar>());
@@ -438,69 +409,17 @@ Odometry<PointT, Scalar>::updateLocalMap(const Frame& frame,
                                          const Eigen::Matrix4d& pose,
                                          StageTimes& ms)
 {
-  auto& keyframes = impl_->keyframes;
   const auto t = Clock::now();
-  keyframes.push_back({ frame.cloud, frame.weights, pose });
-  while (keyframes.size() > static_cast<std::size_t>(options_.local_map_keyframes))
-    keyframes.pop_front();
-  // The keyframes in frame 0's coordinates, one centroid per voxel with the mean weight
-  // (rejection then drops the map's lowest-weighted points, as it drops the previous
-  // frame's frame-to-frame), or, without downsampling, all their points.
-  typename Cloud::Ptr map(new Cloud);
-  std::vector<float> weights;
-  const bool weighted = frame.weights != nullptr;
-  auto append = [&](const Eigen::Vector3d& q, float intensity, float weight) {
-    PointT p;
-    p.x = static_cast<float>(q.x());
-    p.y = static_cast<float>(q.y());
-    p.z = static_cast<float>(q.z());
-    if constexpr (HasIntensity<PointT>::value)
-      p.intensity = intensity;
-    map->push_back(p);
-    if (weighted)
-      weights.push_back(weight);
-  };
-  common::VoxelCentroids voxels(options_.voxel_size > 0.0 ? options_.voxel_size : 1.0);
-  if (options_.voxel_size <= 0.0) { // every point of every keyframe goes into the map
-    std::size_t total = 0;
-    for (const auto& k : keyframes)
-      total += k.cloud->size();
-    map->reserve(total);
-    if (weighted)
-      weights.reserve(total);
-  }
-  for (const auto& k : keyframes) {
-    const Eigen::Matrix3d R = k.pose.template topLeftCorner<3, 3>();
-    const Eigen::Vector3d tr = k.pose.template topRightCorner<3, 1>();
-    for (std::size_t i = 0; i < k.cloud->size(); ++i) {
-      const PointT& p = (*k.cloud)[i];
-      float intensity = 0.0f;
-      if constexpr (HasIntensity<PointT>::value)
-        intensity = p.intensity;
-      const float weight = k.weights ? (*k.weights)[i] : 1.0f;
-      const Eigen::Vector3d q = R * p.getVector3fMap().template cast<double>() + tr;
-      if (options_.voxel_size > 0.0)
-        voxels.add(q, intensity, weight);
-      else if (q.allFinite())
-        append(q, intensity, weight);
-    }
-  }
-  // Sized once: growing a map of ~10^5 points by doubling left a transient of twice its
-  // size at every keyframe (docs/RELIABILITY.md §7).
-  const std::vector<common::VoxelCentroids::Centroid> centroids = voxels.centroids();
-  map->reserve(map->size() + centroids.size());
-  if (weighted)
-    weights.reserve(weights.size() + centroids.size());
-  for (const auto& c : centroids)
-    append(c.position, c.intensity, c.weight);
-  impl_->map = map;
+  LocalMap<PointT>& local_map = impl_->local_map;
+  local_map.add(frame.cloud, frame.weights, pose);
+  const typename Cloud::Ptr& map = local_map.cloud();
   if (impl_->pcl_gicp) {
     impl_->pcl_gicp->setInputTarget(map);
   } else {
     auto& reg = impl_->wgicp;
     reg.setInputTarget(map); // its covariances are computed at the next alignment
-    if (weighted)
-      reg.setTargetWeights(std::move(weights));
+    if (local_map.weighted())
+      reg.setTargetWeights(std::move(local_map.weights()));
     else
       reg.clearTargetWeights();
   }
@@ -516,13 +435,7 @@ Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
     return;
   auto& reg = impl_->wgicp;
   if (records_.empty()) { // the first frame (or the first after reset) is only a target
-    reg.setInputTarget(frame.cloud);
-    if (frame.covariances)
-      reg.setTargetCovariances(frame.covariances);
-    if (frame.tree)
-      reg.setTargetSearchTree(frame.tree);
-    if (frame.weights)
-      reg.setTargetWeights(*frame.weights);
+    handOver(reg, frame, Side::Target);
     return;
   }
   // The frame just registered becomes the target with its kd-tree, covariances and
@@ -530,34 +443,8 @@ Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
   reg.swapSourceAndTarget();
 }
 
-template <typename PointT>
-bool
-looksLikeSpinningSweep(const pcl::PointCloud<PointT>& cloud)
-{
-  constexpr std::size_t kMinPoints = 10000;
-  constexpr int kMinSectors = 350;
-  if (cloud.size() < kMinPoints)
-    return false;
-  std::vector<char> sector(360, 0);
-  std::size_t finite = 0;
-  for (const PointT& p : cloud) {
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      continue;
-    ++finite;
-    const double h2 = static_cast<double>(p.x) * p.x + static_cast<double>(p.y) * p.y;
-    if (h2 < 1.0)
-      continue;
-    const double degrees = std::atan2(p.y, p.x) * (180.0 / M_PI) + 180.0;
-    sector[std::min(359, std::max(0, static_cast<int>(degrees)))] = 1;
-  }
-  return finite >= kMinPoints
-         && std::count(sector.begin(), sector.end(), 1) >= kMinSectors;
-}
-
 template class Odometry<pcl::PointXYZ, double>;
 template class Odometry<pcl::PointXYZI, float>;
-template bool looksLikeSpinningSweep(const pcl::PointCloud<pcl::PointXYZ>&);
-template bool looksLikeSpinningSweep(const pcl::PointCloud<pcl::PointXYZI>&);
 
 } // namespace odometry
 } // namespace pcl_wgicp

@@ -10,6 +10,21 @@ namespace pcl_wgicp
 namespace sim
 {
 
+namespace
+{
+
+/** The ray meets primitive p at range t, closer than any earlier hit. */
+void
+recordHit(const Primitive& p, double t, double cos_incidence, Hit& hit)
+{
+  hit.t = t;
+  hit.cos_incidence = cos_incidence;
+  hit.albedo = p.albedo;
+  hit.dynamic = p.dynamic;
+}
+
+} // namespace
+
 void
 Primitive::updateRadius()
 {
@@ -48,10 +63,7 @@ intersectBox(const Primitive& p,
   if (axis < 0 || t_near <= 1e-9
       || t_near >= hit.t) // behind, inside, or farther than a hit
     return;
-  hit.t = t_near;
-  hit.cos_incidence = std::abs(ld[axis]);
-  hit.albedo = p.albedo;
-  hit.dynamic = p.dynamic;
+  recordHit(p, t_near, std::abs(ld[axis]), hit);
 }
 
 /** Ray–finite cylinder (side and both caps). */
@@ -88,12 +100,8 @@ intersectCylinder(const Primitive& p,
       }
     }
   }
-  if (best < hit.t) {
-    hit.t = best;
-    hit.cos_incidence = std::min(1.0, cos_inc);
-    hit.albedo = p.albedo;
-    hit.dynamic = p.dynamic;
-  }
+  if (best < hit.t)
+    recordHit(p, best, std::min(1.0, cos_inc), hit);
 }
 
 /** Ray–ellipsoid canopy: a volume that returns a point after an exponential free path.
@@ -118,13 +126,8 @@ intersectCanopy(const Primitive& p,
   if (t_out <= 0.0 || t_in >= hit.t)
     return;
   const double t = t_in - p.mean_free_path * std::log(random.uniform(7 + p.id));
-  if (t < t_out && t < hit.t) {
-    hit.t = t;
-    hit.cos_incidence
-        = 0.3 + 0.7 * random.uniform(1u << 30 | p.id); // leaves face every way
-    hit.albedo = p.albedo;
-    hit.dynamic = p.dynamic;
-  }
+  if (t < t_out && t < hit.t) // leaves face every way
+    recordHit(p, t, 0.3 + 0.7 * random.uniform(1u << 30 | p.id), hit);
 }
 
 Eigen::Matrix3d

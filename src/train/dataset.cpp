@@ -55,15 +55,16 @@ downsample(const pcl::PointCloud<pcl::PointXYZI>& cloud, double voxel)
 namespace
 {
 
-/** Frames [first, last) of a real sequence folder, in order: use(raw scan, pose in
- * frame first's coordinates). Returns the sequence's name. */
-std::string
-forEachRealFrame(const std::string& folder,
-                 const std::string& poses_path,
-                 std::size_t first,
-                 std::size_t last,
-                 const std::function<void(pcl::PointCloud<pcl::PointXYZI>::Ptr,
-                                          const Eigen::Matrix4d&)>& use)
+/** The sequence of frames [first, last) of a real sequence folder, named after them,
+ * with their reference poses in frame first's coordinates and no clouds yet: use(raw
+ * scan, sequence) sees the frames in order. */
+Sequence
+readRealSequence(
+    const std::string& folder,
+    const std::string& poses_path,
+    std::size_t first,
+    std::size_t last,
+    const std::function<void(pcl::PointCloud<pcl::PointXYZI>::Ptr, Sequence&)>& use)
 {
   const LidarSequence sequence(folder);
   const PoseVector poses = loadKittiPoses(poses_path);
@@ -74,10 +75,15 @@ forEachRealFrame(const std::string& folder,
   if (first >= last)
     throw SequenceError(folder + ": the frame range [" + std::to_string(first) + ", "
                         + std::to_string(last) + ") is empty");
+  Sequence out;
+  out.exact_poses = false;
+  out.name = "real[" + std::to_string(first) + "," + std::to_string(last) + ")";
   const Eigen::Matrix4d origin_inverse = poses[first].inverse();
-  for (std::size_t i = first; i < last; ++i)
-    use(sequence.load(i), origin_inverse * poses[i]);
-  return "real[" + std::to_string(first) + "," + std::to_string(last) + ")";
+  for (std::size_t i = first; i < last; ++i) {
+    out.poses.push_back(origin_inverse * poses[i]);
+    use(sequence.load(i), out);
+  }
+  return out;
 }
 
 } // namespace
@@ -89,18 +95,14 @@ loadRealSequence(const std::string& folder,
                  std::size_t last,
                  double voxel)
 {
-  Sequence out;
-  out.exact_poses = false;
-  out.name = forEachRealFrame(
+  return readRealSequence(
       folder,
       poses_path,
       first,
       last,
-      [&](pcl::PointCloud<pcl::PointXYZI>::Ptr raw, const Eigen::Matrix4d& pose) {
+      [voxel](pcl::PointCloud<pcl::PointXYZI>::Ptr raw, Sequence& out) {
         out.clouds.push_back(downsample(*raw, voxel));
-        out.poses.push_back(pose);
       });
-  return out;
 }
 
 Sequence
@@ -123,18 +125,15 @@ loadRealSequenceDeskewed(const std::string& folder,
   odometry::Odometry<pcl::PointXYZI> plain(options);
   // The raw scans are read once: kept for the deskewing after plain odometry's pass.
   std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> raw;
-  Sequence out;
-  out.exact_poses = false;
-  out.name = forEachRealFrame(
-      folder,
-      poses_path,
-      first,
-      last,
-      [&](pcl::PointCloud<pcl::PointXYZI>::Ptr scan, const Eigen::Matrix4d& pose) {
-        plain.addFrame(scan);
-        raw.push_back(std::move(scan));
-        out.poses.push_back(pose);
-      });
+  Sequence out
+      = readRealSequence(folder,
+                         poses_path,
+                         first,
+                         last,
+                         [&](pcl::PointCloud<pcl::PointXYZI>::Ptr scan, Sequence&) {
+                           plain.addFrame(scan);
+                           raw.push_back(std::move(scan));
+                         });
   out.name += own_motion ? " deskewed (own motion)" : " deskewed";
   const std::vector<odometry::FrameRecord>& records = plain.getRecords();
   for (std::size_t k = 0; k < raw.size(); ++k) {

@@ -5,6 +5,7 @@
 #include <pcl_wgicp/wgicp.h>
 
 #include <memory>
+#include <random>
 #include <vector>
 
 namespace pcl_wgicp
@@ -39,6 +40,17 @@ constantVelocityGuess(const Sequence& sequence, const PairIndex& pair)
     return Eigen::Matrix4d::Identity();
   return relativePose(sequence, pair.target - step, pair.target);
 }
+
+/** The rotation about z by angle (radians). */
+Eigen::Matrix4d yawMatrix(double angle);
+
+/** The scan rotated by yaw (trainer augmentation), with a fraction dropout of its
+ * points dropped and Gaussian range noise of standard deviation noise (metres). */
+Cloud::Ptr augmentCloud(const Cloud& cloud,
+                        const Eigen::Matrix4d& yaw,
+                        double dropout,
+                        double noise,
+                        std::mt19937& rng);
 
 } // namespace detail
 

@@ -6,6 +6,7 @@
  */
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -16,44 +17,54 @@ namespace pcl_wgicp
 namespace common
 {
 
+/** \brief The unsigned integer of type U in the sizeof(U) bytes at p. */
+template <typename U>
+inline U
+loadUnsigned(const std::uint8_t* p)
+{
+  U v = 0;
+  for (std::size_t i = 0; i < sizeof(U); ++i)
+    v |= static_cast<U>(static_cast<U>(p[i]) << (8 * i));
+  return v;
+}
+
+/** \brief The object representation of from as a To of the same size. */
+template <typename To, typename From>
+inline To
+bitCast(const From& from)
+{
+  static_assert(sizeof(To) == sizeof(From), "bitCast: sizes differ");
+  To to;
+  std::memcpy(&to, &from, sizeof to);
+  return to;
+}
+
 /** \brief The unsigned 32-bit integer in the 4 bytes at p. */
 inline std::uint32_t
 loadU32(const std::uint8_t* p)
 {
-  std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i)
-    v |= static_cast<std::uint32_t>(p[i]) << (8 * i);
-  return v;
+  return loadUnsigned<std::uint32_t>(p);
 }
 
 /** \brief The unsigned 64-bit integer in the 8 bytes at p. */
 inline std::uint64_t
 loadU64(const std::uint8_t* p)
 {
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i)
-    v |= static_cast<std::uint64_t>(p[i]) << (8 * i);
-  return v;
+  return loadUnsigned<std::uint64_t>(p);
 }
 
 /** \brief The float in the 4 bytes at p. */
 inline float
 loadF32(const std::uint8_t* p)
 {
-  const std::uint32_t bits = loadU32(p);
-  float v;
-  std::memcpy(&v, &bits, sizeof v);
-  return v;
+  return bitCast<float>(loadU32(p));
 }
 
 /** \brief The double in the 8 bytes at p. */
 inline double
 loadF64(const std::uint8_t* p)
 {
-  const std::uint64_t bits = loadU64(p);
-  double v;
-  std::memcpy(&v, &bits, sizeof v);
-  return v;
+  return bitCast<double>(loadU64(p));
 }
 
 /** \brief Appends values to a byte vector, least significant byte first. */
@@ -62,25 +73,19 @@ class LittleEndianWriter
 public:
   void u32(std::uint32_t v)
   {
-    for (int i = 0; i < 4; ++i)
-      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+    appendUnsigned(v);
   }
   void u64(std::uint64_t v)
   {
-    for (int i = 0; i < 8; ++i)
-      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+    appendUnsigned(v);
   }
   void f32(float v)
   {
-    std::uint32_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    u32(bits);
+    u32(bitCast<std::uint32_t>(v));
   }
   void f64(double v)
   {
-    std::uint64_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    u64(bits);
+    u64(bitCast<std::uint64_t>(v));
   }
   /** \brief The characters of s, without a length. */
   void raw(const std::string& s)
@@ -99,6 +104,12 @@ public:
   }
 
 private:
+  template <typename U> void appendUnsigned(U v)
+  {
+    for (std::size_t i = 0; i < sizeof(U); ++i)
+      bytes_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+  }
+
   std::vector<std::uint8_t> bytes_;
 };
 

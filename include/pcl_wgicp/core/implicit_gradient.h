@@ -308,6 +308,10 @@ public:
                                   bool with_points = true) const;
 
 private:
+  /** -H^-1 partial: the pose Jacobian from a partial derivative of the gradient;
+   * zero when the Hessian is singular. */
+  Eigen::MatrixXd poseJacobian(const Eigen::MatrixXd& partial) const;
+
   Eigen::Index sourceSize() const
   {
     return in_.source_points ? static_cast<Eigen::Index>(in_.source_points->size()) : 0;

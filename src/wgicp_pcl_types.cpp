@@ -1,4 +1,5 @@
-// Pre-compiled WeightedGeneralizedIterativeClosestPoint for pcl::PointXYZ.
+// Pre-compiled WeightedGeneralizedIterativeClosestPoint for PCL's point types
+// pcl::PointXYZ and pcl::PointXYZI, Scalar float and double (wgicp.h).
 #define PCL_WGICP_COMPILING_INSTANTIATIONS
 // PCL compiles its searches for its own point types: their template bodies are not
 // needed.
@@ -9,3 +10,7 @@ template class pcl_wgicp::
     WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, float>;
 template class pcl_wgicp::
     WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, double>;
+template class pcl_wgicp::
+    WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, float>;
+template class pcl_wgicp::
+    WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, double>;
