@@ -142,12 +142,14 @@ target_compile_definitions(pcl_wgicp PUBLIC ${PCL_DEFINITIONS}
 target_compile_features(pcl_wgicp PUBLIC cxx_std_17)
 set_target_properties(pcl_wgicp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
-if(PCL_WGICP_BUILD_EXAMPLES)
-  add_subdirectory(examples)
-endif()
+# The tests before the programs: a build starts its longest compiles (the test batches)
+# first.
 if(PCL_WGICP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(PCL_WGICP_BUILD_EXAMPLES)
+  add_subdirectory(examples)
 endif()
 if(PCL_WGICP_BUILD_BENCHMARKS)
   add_subdirectory(bench)
