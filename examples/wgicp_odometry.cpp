@@ -23,6 +23,7 @@
 #include "deskew_option.h"
 #include "reference_poses.h"
 
+#include <pcl_wgicp/common/stopwatch.h>
 #include <pcl_wgicp/common/threads.h>
 #include <pcl_wgicp/eval/odometry_metrics.h>
 #include <pcl_wgicp/io/odometry_csv.h>
@@ -37,7 +38,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -48,7 +48,8 @@
 
 namespace fs = std::filesystem;
 using Cloud = pcl::PointCloud<pcl::PointXYZI>;
-using Clock = std::chrono::steady_clock;
+using pcl_wgicp::common::Clock;
+using pcl_wgicp::common::msSince;
 
 namespace
 {
@@ -59,12 +60,6 @@ failWith(const std::string& message)
   std::fflush(stdout); // the error stays the last line on a shared terminal or pipe
   std::fprintf(stderr, "wgicp_odometry: %s\n", message.c_str());
   std::exit(1);
-}
-
-double
-msSince(Clock::time_point start)
-{
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
 void

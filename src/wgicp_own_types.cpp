@@ -5,8 +5,8 @@
 #include <pcl_wgicp/wgicp.h>
 
 #define PCL_WGICP_INSTANTIATE_OWN_TYPE(T)                                              \
-  template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<T, T, float>;      \
-  template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<T, T, double>;     \
+  template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<T, T, float>;     \
+  template class pcl_wgicp::WeightedGeneralizedIterativeClosestPoint<T, T, double>;    \
   /* PCL compiles its base classes and searches only for its own point types: the */   \
   /* library provides them for its own (a user's translation unit includes no PCL */   \
   /* impl header). */                                                                  \

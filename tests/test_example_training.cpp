@@ -199,8 +199,11 @@ TEST(ExampleTraining, KilledTrainingResumesToTheSameModel)
   ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
   ASSERT_GE(epochs_saved, 3u);
   EXPECT_FALSE(std::filesystem::exists(dir / "killed.wgnn"));
+  // The log is rewritten after the checkpoint of each epoch: a kill between the two
+  // leaves the last checkpointed epoch out of it (the resumed run writes it).
   const auto log = readLines(dir / "killed.wgnn.csv");
-  EXPECT_GE(log.size(), 4u) << "header and epochs 0-2, every line whole";
+  EXPECT_GE(log.size(), epochs_saved)
+      << "header and every checkpointed epoch but perhaps the last, every line whole";
 
   std::vector<std::string> resume = args("killed.wgnn");
   resume.push_back("-resume");

@@ -3,6 +3,7 @@
 
 #include <pcl_wgicp/mapping/mapper.h>
 
+#include <pcl_wgicp/common/stopwatch.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/core/se3.h>
 #include <pcl_wgicp/mapping/pose_graph.h>
@@ -14,7 +15,6 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -26,13 +26,8 @@ namespace mapping
 namespace
 {
 
-using Clock = std::chrono::steady_clock;
-
-double
-msSince(Clock::time_point start)
-{
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+using common::Clock;
+using common::msSince;
 
 /** A symmetric positive definite information matrix from a Hessian that may be zero
  * (a failed registration) or nearly singular (a degenerate scene). */

@@ -6,6 +6,7 @@
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
+#include <pcl_wgicp/common/stopwatch.h>
 #include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
@@ -22,7 +23,6 @@
 #include <pcl/registration/gicp.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <utility>
 
@@ -34,13 +34,8 @@ namespace odometry
 namespace
 {
 
-using Clock = std::chrono::steady_clock;
-
-double
-msSince(Clock::time_point start)
-{
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+using common::Clock;
+using common::msSince;
 
 /** A registration that tells how many iterations its last alignment took. */
 template <typename Base> class CountingRegistration : public Base
