@@ -1,6 +1,6 @@
 /**
- * The milliseconds a stage took, on the steady clock: the per-stage times of the odometry,
- * the mapper and the programs.
+ * The milliseconds a stage took, on the steady clock: the per-stage times of the
+ * odometry, the mapper and the programs.
  */
 #pragma once
 
