@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.16)
+cmake_minimum_required(VERSION 3.18) # unity batches by group (UNITY_BUILD_MODE GROUP)
 # Debian's PCL config pulls in VTK/MPI, whose checks need the C language.
 project(pcl_wgicp VERSION 0.2.0 LANGUAGES C CXX)
 
@@ -8,10 +8,9 @@ option(PCL_WGICP_BUILD_BENCHMARKS "Build the Google Benchmark suites" OFF)
 option(PCL_WGICP_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
 option(PCL_WGICP_UNITY_BUILD "Compile the library's files in batches (a faster clean build)" ON)
-set(PCL_WGICP_UNITY_BATCH_SIZE 32 CACHE STRING
-    "Library files per unity batch (fewer batches: PCL's and Eigen's headers parsed fewer times)")
+set(PCL_WGICP_UNITY_BATCHES 2 CACHE STRING
+    "Unity batches of the library and of the tests each (fewer: PCL's and Eigen's headers parsed fewer times; as many as cores: all cores busy)")
 option(PCL_WGICP_UNITY_TESTS "Compile the tests in batches into one executable (else one per file)" ON)
-set(PCL_WGICP_UNITY_TESTS_BATCH_SIZE 22 CACHE STRING "Test files per unity batch")
 option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 option(PCL_WGICP_PRECOMPILED_HEADERS
        "Parse PCL's, Eigen's and GoogleTest's headers once per target (precompiled headers)" ON)
@@ -92,6 +91,20 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
 set(PCL_WGICP_PCH_HEADERS <pcl/point_cloud.h> <pcl/point_types.h> <Eigen/Core>
     <Eigen/Geometry> <Eigen/StdVector> <algorithm> <cmath> <functional> <memory> <string>
     <vector>)
+# pcl_wgicp_unity_batches(<target> <sources...>): compile the sources in
+# PCL_WGICP_UNITY_BATCHES unity batches, dealt to them in turn (in the order given), so that
+# the batches take about as long and end together.
+function(pcl_wgicp_unity_batches target)
+  set(index 0)
+  foreach(source ${ARGN})
+    math(EXPR batch "${index} % ${PCL_WGICP_UNITY_BATCHES}")
+    set_source_files_properties(${source} TARGET_DIRECTORY ${target} PROPERTIES
+                                UNITY_GROUP batch_${batch})
+    math(EXPR index "${index} + 1")
+  endforeach()
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+endfunction()
+
 function(pcl_wgicp_precompile target)
   if(PCL_WGICP_PRECOMPILED_HEADERS)
     target_precompile_headers(${target} PRIVATE ${PCL_WGICP_PCH_HEADERS} ${ARGN})
@@ -112,12 +125,10 @@ add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 # explicit-instantiation units stay alone: each defines PCL_WGICP_COMPILING_INSTANTIATIONS
 # before its first include to get the template bodies.
 if(PCL_WGICP_UNITY_BUILD)
-  set_target_properties(pcl_wgicp PROPERTIES UNITY_BUILD ON
-                        UNITY_BUILD_BATCH_SIZE ${PCL_WGICP_UNITY_BATCH_SIZE})
-  file(GLOB PCL_WGICP_INSTANTIATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/wgicp_*.cpp
-       ${CMAKE_CURRENT_SOURCE_DIR}/src/point_weight_estimation.cpp)
-  set_source_files_properties(${PCL_WGICP_INSTANTIATION_SOURCES} PROPERTIES
-                              SKIP_UNITY_BUILD_INCLUSION ON)
+  set(PCL_WGICP_BATCHED_SOURCES ${PCL_WGICP_SOURCES})
+  list(FILTER PCL_WGICP_BATCHED_SOURCES EXCLUDE REGEX
+       "/src/(wgicp_[^/]*|point_weight_estimation)[.]cpp$")
+  pcl_wgicp_unity_batches(pcl_wgicp ${PCL_WGICP_BATCHED_SOURCES})
 endif()
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
 pcl_wgicp_precompile(pcl_wgicp)

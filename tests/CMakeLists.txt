@@ -41,23 +41,13 @@ if(PCL_WGICP_UNITY_TESTS)
   # a namespace of its own, so the files of a batch do not see each other's.
   pcl_wgicp_add_test(pcl_wgicp_tests ${PCL_WGICP_TEST_SOURCES})
   pcl_wgicp_precompile(pcl_wgicp_tests ${PCL_WGICP_TEST_PCH_HEADERS})
-  # The files are dealt to the batches in turn, the registration's tests (test_wgicp*, the
-  # costliest to compile) first, so that the batches take about as long and end together on
-  # two cores.
+  # Dealt to the batches in turn, the registration's tests (test_wgicp*, the costliest to
+  # compile) first.
   set(dealt ${PCL_WGICP_TEST_SOURCES})
   list(FILTER dealt INCLUDE REGEX "/test_wgicp[^/]*[.]cpp$")
   set(rest ${PCL_WGICP_TEST_SOURCES})
   list(FILTER rest EXCLUDE REGEX "/test_wgicp[^/]*[.]cpp$")
-  list(APPEND dealt ${rest})
-  list(LENGTH dealt count)
-  math(EXPR batches "(${count} + ${PCL_WGICP_UNITY_TESTS_BATCH_SIZE} - 1) / ${PCL_WGICP_UNITY_TESTS_BATCH_SIZE}")
-  set(index 0)
-  foreach(source ${dealt})
-    math(EXPR group "${index} % ${batches}")
-    set_source_files_properties(${source} PROPERTIES UNITY_GROUP batch_${group})
-    math(EXPR index "${index} + 1")
-  endforeach()
-  set_target_properties(pcl_wgicp_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  pcl_wgicp_unity_batches(pcl_wgicp_tests ${dealt} ${rest})
 else()
   # Every tests/test_<unit>.cpp is one gtest executable.
   set(owner "")
