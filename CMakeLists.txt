@@ -108,6 +108,10 @@ endfunction()
 function(pcl_wgicp_precompile target)
   if(PCL_WGICP_PRECOMPILED_HEADERS)
     target_precompile_headers(${target} PRIVATE ${PCL_WGICP_PCH_HEADERS} ${ARGN})
+    # ccache caches clang's compiles against a precompiled header only when the header holds
+    # no timestamp (the sanitizer builds).
+    target_compile_options(${target} PRIVATE
+                           "$<$<COMPILE_LANG_AND_ID:CXX,Clang>:SHELL:-Xclang -fno-pch-timestamp>")
   endif()
 endfunction()
 
