@@ -115,6 +115,21 @@ function(pcl_wgicp_precompile target)
   endif()
 endfunction()
 
+# pcl_wgicp_precompile_shared(<target> <owner variable> <extra headers...>): targets that share
+# one precompiled header (the programs, the benchmarks, the tests one per file). The first, while
+# the owner variable is empty, builds it and becomes the owner; the others reuse the owner's.
+function(pcl_wgicp_precompile_shared target owner_variable)
+  if(NOT PCL_WGICP_PRECOMPILED_HEADERS)
+    return()
+  endif()
+  if(${owner_variable})
+    target_precompile_headers(${target} REUSE_FROM ${${owner_variable}})
+  else()
+    pcl_wgicp_precompile(${target} ${ARGN})
+    set(${owner_variable} ${target} PARENT_SCOPE)
+  endif()
+endfunction()
+
 file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(PCL_WGICP_CORE_ONLY)
   string(REPLACE ";" "|" PCL_WGICP_CORE_ONLY_REGEX "${PCL_WGICP_CORE_ONLY_MODULES}")
