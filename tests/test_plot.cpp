@@ -1,11 +1,14 @@
 // The plotting module: files of the right format and size, clear errors, robustness to
 // non-finite data, round axis ticks.
+#include <pcl_wgicp/io/plot_axes.h>
+#include <pcl_wgicp/io/plot_canvas.h>
 #include <pcl_wgicp/io/plot_scatter.h>
 #include <pcl_wgicp/io/plot_ticks.h>
 #include <pcl_wgicp/io/plot_xy.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -125,6 +128,75 @@ TEST(Plot, TwoPanelsSideBySide)
   EXPECT_EQ(bigEndian(png, 20), 250u);
   EXPECT_THROW(saveFigure((dir.path / "bad.png").string(), { &a, &b }, { 300 }, 250),
                PlotError);
+}
+
+// Errors per frame of three methods (as wgicp_odometry draws them): every corner of the
+// panel holds data.
+XyPlot
+crowdedPlot(double& highest)
+{
+  XyPlot plot;
+  plot.setLabels(
+      "Translational error per frame", "distance travelled (m)", "error (cm)");
+  plot.setIncludeZeroY(true);
+  highest = 0.0;
+  for (int m = 0; m < 3; ++m) {
+    PlotSeries s{ "method " + std::to_string(m), {}, {}, paletteColour(m), 1.5 };
+    s.marker_radius = 2.5;
+    for (int i = 0; i < 40; ++i) {
+      s.x.push_back(0.9 * i);
+      // Low values everywhere, and the highest ones near both ends.
+      const bool peak
+          = (m == 0 && (i == 1 || i == 38)) || (m == 1 && (i == 3 || i == 36));
+      s.y.push_back(peak ? 3.0 : 0.1 + 0.5 * ((i + m) % 3) + 0.6 * ((i * 7 + m) % 2));
+      highest = std::max(highest, s.y.back());
+    }
+    plot.addSeries(s);
+  }
+  return plot;
+}
+
+TEST(Plot, LegendKeepsOffTheData)
+{
+  TempDir dir;
+  const double x0 = 20.0, y0 = 10.0, w = 700.0, h = 640.0;
+  // The canvas only measures the legend's text; it is never finished, so no file.
+  Canvas canvas((dir.path / "layout.svg").string(), 740, 660);
+  double highest = 0.0;
+  const XyLayout layout = crowdedPlot(highest).layout(canvas, x0, y0, w, h);
+  ASSERT_NE(layout.legend, LegendPlace::NONE);
+  EXPECT_TRUE(layout.legend == LegendPlace::TOP_LEFT
+              || layout.legend == LegendPlace::TOP_RIGHT);
+  EXPECT_EQ(layout.legend_covered, 0u);
+  EXPECT_GT(layout.legend_w, 50.0);
+  EXPECT_GT(layout.legend_h, 3 * 12.0);
+  // Independently of the plot's own count: the highest point is drawn below the box.
+  const PlotAxes axes(x0, y0, w, h);
+  const double py_highest
+      = axes.top()
+        + (1.0 - (highest - layout.y_lo) / (layout.y_hi - layout.y_lo)) * axes.height();
+  EXPECT_GT(py_highest, layout.legend_y + layout.legend_h + 3.0);
+  EXPECT_EQ(layout.y_lo, 0.0);
+  // The room made is what the box needs, not more: the data keep most of the height.
+  EXPECT_LT(layout.y_hi, highest * 1.6);
+
+  // A free corner is used as it is, without touching the range.
+  XyPlot sparse;
+  sparse.addSeries(
+      PlotSeries{ "rising", { 0.0, 1.0, 2.0, 3.0 }, { 0.0, 0.2, 0.4, 3.0 } });
+  const XyLayout free_corner = sparse.layout(canvas, x0, y0, w, h);
+  EXPECT_EQ(free_corner.legend, LegendPlace::TOP_LEFT);
+  EXPECT_EQ(free_corner.legend_covered, 0u);
+  EXPECT_NEAR(free_corner.y_hi, 3.0 + 0.04 * 3.0, 1e-9);
+
+  // An explicit place is kept even when it hides data; NONE draws no legend.
+  XyPlot fixed = crowdedPlot(highest);
+  fixed.setLegendPlace(LegendPlace::BOTTOM_LEFT);
+  const XyLayout kept = fixed.layout(canvas, x0, y0, w, h);
+  EXPECT_EQ(kept.legend, LegendPlace::BOTTOM_LEFT);
+  EXPECT_GT(kept.legend_covered, 0u);
+  fixed.setLegendPlace(LegendPlace::NONE);
+  EXPECT_EQ(fixed.layout(canvas, x0, y0, w, h).legend, LegendPlace::NONE);
 }
 
 TEST(Plot, BadPathOrFormatIsAClearError)

@@ -2,9 +2,10 @@
 #include <pcl_wgicp/io/plot_xy.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
+#include <vector>
 
 namespace pcl_wgicp
 {
@@ -23,6 +24,26 @@ struct LegendEntry {
   double marker_radius;
   bool dashed;
 };
+
+// The legend box: gap between rows (on top of the font size), the line sample's length,
+// the distance from the frame, and the free space kept between it and the data.
+constexpr double kLegendRowGap = 7.0, kLegendSwatch = 30.0, kLegendInset = 8.0,
+                 kLegendClearance = 6.0;
+
+/** The legend's entries: the named series, then the named reference lines. */
+template <class References>
+std::vector<LegendEntry>
+legendEntries(const std::vector<PlotSeries>& series, const References& references)
+{
+  std::vector<LegendEntry> entries;
+  for (const PlotSeries& s : series)
+    if (!s.name.empty())
+      entries.push_back({ s.name, s.colour, s.line_width, s.marker_radius, s.dashed });
+  for (const auto& r : references)
+    if (!r.name.empty())
+      entries.push_back({ r.name, r.colour, 1.5, 0.0, r.dashed });
+  return entries;
+}
 
 } // namespace
 
@@ -82,10 +103,16 @@ XyPlot::addMarker(double x, double y, const std::string& label, const Colour& co
   markers_.push_back({ x, y, label, colour });
 }
 
-void
-XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) const
+XyLayout
+XyPlot::layout(Canvas& canvas, double x, double y, double width, double height) const
 {
   PlotAxes axes(x, y, width, height);
+  return arrange(canvas, axes);
+}
+
+XyLayout
+XyPlot::arrange(Canvas& canvas, PlotAxes& axes) const
+{
   Interval xr, yr;
   for (const PlotSeries& s : series_)
     for (std::size_t i = 0; i < s.x.size(); ++i) {
@@ -115,6 +142,104 @@ XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) co
     Interval xs = axes.xRange();
     axes.setRanges(xs, shown, false, 0.0);
   }
+
+  XyLayout layout;
+  const std::vector<LegendEntry> entries = legendEntries(series_, references_);
+  if (!entries.empty() && legend_place_ != LegendPlace::NONE) {
+    const double font = axes.fonts.tick, row = font + kLegendRowGap;
+    double text_w = 0.0;
+    for (const LegendEntry& e : entries)
+      text_w = std::max(text_w, canvas.textWidth(e.name, font));
+    layout.legend_w = kLegendSwatch + 18.0 + text_w;
+    layout.legend_h = row * entries.size() + 8.0;
+    const double box_w = layout.legend_w, box_h = layout.legend_h;
+    const auto origin = [&](LegendPlace p) {
+      const bool right = p == LegendPlace::TOP_RIGHT || p == LegendPlace::BOTTOM_RIGHT;
+      const bool bottom
+          = p == LegendPlace::BOTTOM_LEFT || p == LegendPlace::BOTTOM_RIGHT;
+      return std::make_pair(right ? axes.left() + axes.width() - kLegendInset - box_w
+                                  : axes.left() + kLegendInset,
+                            bottom ? axes.top() + axes.height() - kLegendInset - box_h
+                                   : axes.top() + kLegendInset);
+    };
+    // How much of the data a box at this corner would hide.
+    const auto covered = [&](LegendPlace p) {
+      const auto o = origin(p);
+      const auto inside = [&](double px, double py) {
+        return px >= o.first && px <= o.first + box_w && py >= o.second
+               && py <= o.second + box_h;
+      };
+      std::size_t n = 0;
+      for (const PlotSeries& s : series_)
+        for (std::size_t i = 0; i < s.x.size(); ++i) {
+          const double px = axes.px(s.x[i]), py = axes.py(s.y[i]);
+          n += inside(px, py) ? 4 : 0;
+          // Lines count too: sample each segment every few pixels.
+          if (i == 0 || s.line_width <= 0.0)
+            continue;
+          const double qx = axes.px(s.x[i - 1]), qy = axes.py(s.y[i - 1]);
+          const double length = std::hypot(px - qx, py - qy);
+          if (!std::isfinite(length))
+            continue;
+          const int samples = std::min(2000, static_cast<int>(length / 4.0));
+          for (int k = 1; k < samples; ++k) {
+            const double f = static_cast<double>(k) / samples;
+            n += inside(qx + f * (px - qx), qy + f * (py - qy)) ? 1 : 0;
+          }
+        }
+      for (const Reference& r : references_)
+        n += (axes.py(r.y) >= o.second && axes.py(r.y) <= o.second + box_h) ? 50 : 0;
+      return n;
+    };
+    // The corner with the fewest data points under the box; the scale bar owns bottom
+    // right.
+    const auto best = [&](bool top_only) {
+      LegendPlace place = LegendPlace::TOP_LEFT;
+      std::size_t fewest = std::numeric_limits<std::size_t>::max();
+      for (const LegendPlace p : { LegendPlace::TOP_LEFT,
+                                   LegendPlace::TOP_RIGHT,
+                                   LegendPlace::BOTTOM_LEFT,
+                                   LegendPlace::BOTTOM_RIGHT }) {
+        if (p == LegendPlace::BOTTOM_RIGHT && !scale_unit_.empty() && equal_aspect_)
+          continue;
+        if (top_only && p != LegendPlace::TOP_LEFT && p != LegendPlace::TOP_RIGHT)
+          continue;
+        const std::size_t n = covered(p);
+        if (n < fewest)
+          fewest = n, place = p;
+      }
+      return place;
+    };
+    layout.legend = legend_place_ == LegendPlace::BEST ? best(false) : legend_place_;
+    layout.legend_covered = covered(layout.legend);
+    // Every corner hides data: make room above it by raising the top of the y range so
+    // that the highest value sits a few pixels below the box (only where that leaves
+    // the data most of the panel's height).
+    const double room = (kLegendInset + box_h + kLegendClearance) / axes.height();
+    if (legend_place_ == LegendPlace::BEST && layout.legend_covered > 0
+        && !equal_aspect_ && !yr.empty() && room < 0.4) {
+      Interval shown = axes.yRange();
+      const double high = std::max(yr.hi, shown.lo);
+      shown.hi = (high - room * shown.lo) / (1.0 - room);
+      Interval xs = axes.xRange();
+      axes.setRanges(xs, shown, false, 0.0);
+      layout.legend = best(true);
+      layout.legend_covered = covered(layout.legend);
+    }
+    const auto o = origin(layout.legend);
+    layout.legend_x = o.first;
+    layout.legend_y = o.second;
+  }
+  layout.x_lo = axes.xRange().lo, layout.x_hi = axes.xRange().hi;
+  layout.y_lo = axes.yRange().lo, layout.y_hi = axes.yRange().hi;
+  return layout;
+}
+
+void
+XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) const
+{
+  PlotAxes axes(x, y, width, height);
+  const XyLayout layout = arrange(canvas, axes);
 
   axes.drawGrid(canvas);
   canvas.clip(axes.left(), axes.top(), axes.width(), axes.height());
@@ -160,89 +285,42 @@ XyPlot::draw(Canvas& canvas, double x, double y, double width, double height) co
     axes.drawScaleBar(canvas, scale_unit_);
   canvas.resetClip();
 
-  // Legend.
-  std::vector<LegendEntry> entries;
-  for (const PlotSeries& s : series_)
-    if (!s.name.empty())
-      entries.push_back({ s.name, s.colour, s.line_width, s.marker_radius, s.dashed });
-  for (const Reference& r : references_)
-    if (!r.name.empty())
-      entries.push_back({ r.name, r.colour, 1.5, 0.0, r.dashed });
-  if (!entries.empty() && legend_place_ != LegendPlace::NONE) {
-    const double font = axes.fonts.tick, row = font + 7.0, swatch = 30.0;
-    double text_w = 0.0;
-    for (const LegendEntry& e : entries)
-      text_w = std::max(text_w, canvas.textWidth(e.name, font));
-    const double box_w = swatch + 18.0 + text_w, box_h = row * entries.size() + 8.0;
-    const double inset = 8.0;
-    const std::array<LegendPlace, 4> corners{ LegendPlace::TOP_LEFT,
-                                              LegendPlace::TOP_RIGHT,
-                                              LegendPlace::BOTTOM_LEFT,
-                                              LegendPlace::BOTTOM_RIGHT };
-    auto origin = [&](LegendPlace p) {
-      const bool right = p == LegendPlace::TOP_RIGHT || p == LegendPlace::BOTTOM_RIGHT;
-      const bool bottom
-          = p == LegendPlace::BOTTOM_LEFT || p == LegendPlace::BOTTOM_RIGHT;
-      return std::make_pair(
-          right ? axes.left() + axes.width() - inset - box_w : axes.left() + inset,
-          bottom ? axes.top() + axes.height() - inset - box_h : axes.top() + inset);
-    };
-    LegendPlace place = legend_place_;
-    if (place == LegendPlace::BEST) {
-      // The corner with the fewest data points under the box; the scale bar owns bottom
-      // right.
-      std::size_t fewest = std::numeric_limits<std::size_t>::max();
-      for (const LegendPlace p : corners) {
-        if (p == LegendPlace::BOTTOM_RIGHT && !scale_unit_.empty() && equal_aspect_)
-          continue;
-        const auto o = origin(p);
-        std::size_t covered = 0;
-        const auto inside = [&](double px, double py) {
-          return px >= o.first && px <= o.first + box_w && py >= o.second
-                 && py <= o.second + box_h;
-        };
-        for (const PlotSeries& s : series_)
-          for (std::size_t i = 0; i < s.x.size(); ++i) {
-            const double px = axes.px(s.x[i]), py = axes.py(s.y[i]);
-            covered += inside(px, py) ? 4 : 0;
-            // Lines count too: sample each segment every few pixels.
-            if (i == 0 || s.line_width <= 0.0)
-              continue;
-            const double qx = axes.px(s.x[i - 1]), qy = axes.py(s.y[i - 1]);
-            const double length = std::hypot(px - qx, py - qy);
-            if (!std::isfinite(length))
-              continue;
-            const int samples = std::min(2000, static_cast<int>(length / 4.0));
-            for (int k = 1; k < samples; ++k) {
-              const double f = static_cast<double>(k) / samples;
-              covered += inside(qx + f * (px - qx), qy + f * (py - qy)) ? 1 : 0;
-            }
-          }
-        for (const Reference& r : references_)
-          covered += (axes.py(r.y) >= o.second && axes.py(r.y) <= o.second + box_h) ? 50
-                                                                                    : 0;
-        if (covered < fewest)
-          fewest = covered, place = p;
-      }
-    }
-    const auto o = origin(place);
-    canvas.fillRectangle(o.first, o.second, box_w, box_h, kWhite, 0.88);
-    canvas.strokeRectangle(
-        o.first, o.second, box_w, box_h, Colour{ 0.6, 0.6, 0.6 }, 1.0);
+  if (layout.legend != LegendPlace::NONE) {
+    const double font = axes.fonts.tick, row = font + kLegendRowGap;
+    canvas.fillRectangle(layout.legend_x,
+                         layout.legend_y,
+                         layout.legend_w,
+                         layout.legend_h,
+                         kWhite,
+                         0.88);
+    canvas.strokeRectangle(layout.legend_x,
+                           layout.legend_y,
+                           layout.legend_w,
+                           layout.legend_h,
+                           Colour{ 0.6, 0.6, 0.6 },
+                           1.0);
+    const std::vector<LegendEntry> entries = legendEntries(series_, references_);
     for (std::size_t i = 0; i < entries.size(); ++i) {
       const LegendEntry& e = entries[i];
-      const double cy = o.second + 4.0 + row * (i + 0.5), x0 = o.first + 8.0;
+      const double cy = layout.legend_y + 4.0 + row * (i + 0.5),
+                   x0 = layout.legend_x + 8.0;
       if (e.line_width > 0.0)
-        canvas.line(
-            x0, cy, x0 + swatch, cy, e.colour, std::max(2.0, e.line_width), e.dashed);
+        canvas.line(x0,
+                    cy,
+                    x0 + kLegendSwatch,
+                    cy,
+                    e.colour,
+                    std::max(2.0, e.line_width),
+                    e.dashed);
       if (e.marker_radius > 0.0)
-        canvas.circle(x0 + 0.5 * swatch,
+        canvas.circle(x0 + 0.5 * kLegendSwatch,
                       cy,
                       std::max(3.0, e.marker_radius),
                       e.colour,
                       kWhite,
                       0.8);
-      canvas.text(x0 + swatch + 8.0, cy, e.name, font, TextAlign::LEFT, false, kBlack);
+      canvas.text(
+          x0 + kLegendSwatch + 8.0, cy, e.name, font, TextAlign::LEFT, false, kBlack);
     }
   }
   axes.drawFrame(canvas, title_, x_label_, y_label_);

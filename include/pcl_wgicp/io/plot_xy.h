@@ -16,6 +16,7 @@
 
 #include <pcl_wgicp/io/plot_figure.h>
 
+#include <cstddef>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,6 +25,8 @@ namespace pcl_wgicp
 {
 namespace io
 {
+
+class PlotAxes;
 
 /** \brief One data series of an XyPlot. */
 struct PlotSeries {
@@ -51,9 +54,21 @@ struct PlotSeries {
       y_high; ///< optional error bars: upper ends (empty or as many as y)
 };
 
-/** \brief Where the legend goes; BEST picks the corner covering the fewest data points.
- */
+/** \brief Where the legend goes; BEST picks the corner covering the fewest data points,
+ * and when every corner covers some (and the plot is not equal-aspect) raises the top
+ * of the y range until the legend sits above the data. */
 enum class LegendPlace { BEST, TOP_LEFT, TOP_RIGHT, BOTTOM_LEFT, BOTTOM_RIGHT, NONE };
+
+/** \brief Where XyPlot::draw puts things: the ranges shown and the legend's box, in the
+ * canvas's pixels / points. */
+struct XyLayout {
+  double x_lo = 0.0, x_hi = 1.0;          ///< x range shown
+  double y_lo = 0.0, y_hi = 1.0;          ///< y range shown
+  LegendPlace legend = LegendPlace::NONE; ///< the corner taken (NONE: no legend)
+  double legend_x = 0.0, legend_y = 0.0;  ///< the legend box's top-left corner
+  double legend_w = 0.0, legend_h = 0.0;  ///< and its size
+  std::size_t legend_covered = 0; ///< data points (4 each) and line samples under it
+};
 
 /** \brief An XY plot panel. */
 class XyPlot : public Panel
@@ -104,7 +119,14 @@ public:
   void
   draw(Canvas& canvas, double x, double y, double width, double height) const override;
 
+  /** \brief Where draw() would put the ranges and the legend in that rectangle (the
+   * canvas measures the legend's text; nothing is drawn). */
+  XyLayout
+  layout(Canvas& canvas, double x, double y, double width, double height) const;
+
 private:
+  XyLayout arrange(Canvas& canvas, PlotAxes& axes) const;
+
   struct Reference {
     double y;
     std::string name;
