@@ -142,11 +142,13 @@ add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 # Unity build: the library's files are compiled in batches, so PCL's and Eigen's headers are
 # parsed, and their templates instantiated, once per batch instead of once per file. The
 # explicit-instantiation units stay alone: each defines PCL_WGICP_COMPILING_INSTANTIATIONS
-# before its first include to get the template bodies.
+# before its first include to get the template bodies. So does the kd-tree's search: in a
+# batch, a large unit, GCC inlines less into nanoflann's recursive search, and the
+# registration executed 7 % more instructions (docs/BENCHMARKS.md).
 if(PCL_WGICP_UNITY_BUILD)
   set(PCL_WGICP_BATCHED_SOURCES ${PCL_WGICP_SOURCES})
   list(FILTER PCL_WGICP_BATCHED_SOURCES EXCLUDE REGEX
-       "/src/(wgicp_[^/]*|point_weight_estimation)[.]cpp$")
+       "/src/(wgicp_[^/]*|point_weight_estimation|core/kdtree)[.]cpp$")
   pcl_wgicp_unity_batches(pcl_wgicp ${PCL_WGICP_BATCHED_SOURCES})
 endif()
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)

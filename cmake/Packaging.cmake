@@ -2,7 +2,8 @@
 #   pcl-wgicp      the library, the programs, the shipped models and the documentation
 #   pcl-wgicp-dev  headers, CMake package (find_package(pcl_wgicp 0.2)) and pkg-config file
 # Run-time dependencies of the binaries (libpcl-*1.13, libgomp1, libcairo2, libstdc++6, ...) come
-# from dpkg-shlibdeps; the headers need Debian 12's PCL, Eigen and nanoflann development packages.
+# from dpkg-shlibdeps; the headers need Debian 12's PCL and Eigen development packages (nanoflann is
+# used inside the library only, src/core/kdtree.cpp).
 set(CPACK_GENERATOR "DEB")
 set(CPACK_PACKAGE_NAME "pcl-wgicp")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
@@ -27,7 +28,7 @@ set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "Weighted, differentiable Generalized-ICP f
 
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME "pcl-wgicp-dev")
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
-    "pcl-wgicp (= ${PROJECT_VERSION}), libpcl-dev (>= 1.13), libeigen3-dev (>= 3.3), libnanoflann-dev")
+    "pcl-wgicp (= ${PROJECT_VERSION}), libpcl-dev (>= 1.13), libeigen3-dev (>= 3.3)")
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION "libdevel")
 set(CPACK_DEBIAN_DEV_DESCRIPTION "Weighted, differentiable Generalized-ICP for PCL (development files)
  Headers, the CMake package (find_package(pcl_wgicp 0.2)) and the pkg-config file.")

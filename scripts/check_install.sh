@@ -75,7 +75,9 @@ done
 dpkg-deb --field "$deb" Depends | grep -q 'libpcl-common1.13' || fail "no PCL dependency in $deb"
 dpkg-deb --field "$deb" Depends | grep -q 'libgomp1' || fail "no libgomp1 dependency in $deb"
 dpkg-deb --field "$deb" Depends | grep -q 'libgoogle-glog' || fail "no glog dependency (Ceres, linked statically) in $deb"
-dpkg-deb --field "$dev" Depends | grep -q 'libnanoflann-dev' || fail "no nanoflann dependency in $dev"
+dpkg-deb --field "$dev" Depends | grep -q 'libeigen3-dev' || fail "no Eigen dependency in $dev"
+# nanoflann is compiled into the library (src/core/kdtree.cpp): no installed header needs it.
+! dpkg-deb --field "$dev" Depends | grep -q 'nanoflann' || fail "$dev depends on nanoflann"
 root="$work/root"
 dpkg-deb -x "$deb" "$root"
 dpkg-deb -x "$dev" "$root"

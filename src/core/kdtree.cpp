@@ -1,6 +1,6 @@
 // The kd-tree's searches on nanoflann (core/kdtree.h). Compiled alone, never in a unity
-// batch (CMakeLists.txt): in a small translation unit GCC inlines nanoflann's result sets
-// into its recursive search as it should.
+// batch (CMakeLists.txt): in a small translation unit GCC inlines nanoflann's result
+// sets into its recursive search as it should.
 #include <pcl_wgicp/core/kdtree.h>
 
 #include <nanoflann.hpp>
@@ -131,8 +131,7 @@ KdTree::knn(const Eigen::Vector3f& q, int k, int* indices, float* sq_dists) cons
     idx = heap_local.data();
   }
   result.init(idx, sq_dists);
-  index_->tree.findNeighbors(
-      result, q.data(), nanoflann::SearchParams(32, 0.0f, true));
+  index_->tree.findNeighbors(result, q.data(), nanoflann::SearchParams(32, 0.0f, true));
   const int n = static_cast<int>(result.size());
   for (int i = 0; i < n; ++i)
     indices[i] = original_[idx[i]];
