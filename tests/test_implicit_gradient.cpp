@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -549,6 +550,39 @@ TEST_P(ImplicitGradientCase, DeterministicAcrossThreads)
   EXPECT_TRUE(v1.target_weights == v2.target_weights);
   EXPECT_TRUE(v1.source_points == v2.source_points);
   EXPECT_TRUE(g1.poseJacobianTargetWeights() == g2.poseJacobianTargetWeights());
+}
+
+// The Jacobians written into a caller's matrix: the same values as the returned ones,
+// whatever the matrix held, in its own storage when it already has the size, and
+// -A^-1 times the partial derivatives.
+TEST_P(ImplicitGradientCase, JacobiansIntoCallerStorage)
+{
+  const auto scene = makeScene(kPoints, kPoints, GetParam().k_d, GetParam().tau);
+  const FixedPoint fp = converge(*scene, scene->input());
+  const ImplicitPoseGradient grad(scene->input(), fp.pairs, scene->settings, fp.T);
+  ASSERT_TRUE(grad.valid());
+  const Eigen::MatrixXd Jwa = grad.poseJacobianSourceWeights();
+  const Eigen::MatrixXd Jwb = grad.poseJacobianTargetWeights();
+  const Eigen::MatrixXd Ja = grad.poseJacobianSourcePoints();
+  ASSERT_EQ(Ja.cols(), 3 * Jwa.cols());
+
+  Eigen::MatrixXd out = Eigen::MatrixXd::Constant(6, Jwa.cols(), 7.0);
+  const double* storage = out.data();
+  grad.poseJacobianSourceWeights(out);
+  EXPECT_EQ(out.data(), storage);
+  EXPECT_TRUE(out == Jwa);
+  Eigen::MatrixXd wrong_size = Eigen::MatrixXd::Constant(2, 3, 7.0);
+  grad.poseJacobianTargetWeights(wrong_size);
+  EXPECT_TRUE(wrong_size == Jwb);
+  Eigen::MatrixXd points;
+  grad.poseJacobianSourcePoints(points);
+  EXPECT_TRUE(points == Ja);
+
+  const Eigen::MatrixXd solved
+      = -grad.system().A.fullPivLu().solve(grad.partialSourcePoints());
+  EXPECT_LE((Ja - solved).cwiseAbs().maxCoeff(),
+            1e-9 * std::max(1.0, solved.cwiseAbs().maxCoeff()));
+  EXPECT_GT(Ja.cwiseAbs().maxCoeff(), 0.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(

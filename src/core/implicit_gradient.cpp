@@ -234,18 +234,17 @@ ImplicitPoseGradient::ImplicitPoseGradient(
   status_ = GradientStatus::ok;
 }
 
-Eigen::MatrixXd
-ImplicitPoseGradient::partialSourceWeights() const
+void
+ImplicitPoseGradient::partialSourceWeights(Eigen::MatrixXd& out) const
 {
-  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(6, sourceSize());
+  out.setZero(6, sourceSize());
   forEachSource([&](const detail::SourceEval& src, const detail::PairEval*) {
     out.col(src.source) = src.beta;
   });
-  return out;
 }
 
-Eigen::MatrixXd
-ImplicitPoseGradient::partialTargetWeights() const
+void
+ImplicitPoseGradient::partialTargetWeights(Eigen::MatrixXd& out) const
 {
   std::vector<Vector6d, Eigen::aligned_allocator<Vector6d>> per_pair(pairs_.size(),
                                                                      Vector6d::Zero());
@@ -253,47 +252,106 @@ ImplicitPoseGradient::partialTargetWeights() const
     for (int m = 0; m < src.count; ++m)
       per_pair[ev[m].slot] = targetWeightTerm(src, ev[m]);
   });
-  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(6, targetSize());
+  out.setZero(6, targetSize());
   for (std::size_t k = 0; k < pairs_.size(); ++k) // serial scatter: deterministic
     if (pairs_[k].target >= 0)
       out.col(pairs_[k].target) += per_pair[k];
+}
+
+void
+ImplicitPoseGradient::partialSourcePoints(Eigen::MatrixXd& out) const
+{
+  out.setZero(6, 3 * sourceSize());
+  forEachSource([&](const detail::SourceEval& src, const detail::PairEval* ev) {
+    out.middleCols<3>(3 * static_cast<Eigen::Index>(src.source)) = pointTerm(src, ev);
+  });
+}
+
+Eigen::MatrixXd
+ImplicitPoseGradient::partialSourceWeights() const
+{
+  Eigen::MatrixXd out;
+  partialSourceWeights(out);
+  return out;
+}
+
+Eigen::MatrixXd
+ImplicitPoseGradient::partialTargetWeights() const
+{
+  Eigen::MatrixXd out;
+  partialTargetWeights(out);
   return out;
 }
 
 Eigen::MatrixXd
 ImplicitPoseGradient::partialSourcePoints() const
 {
-  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(6, 3 * sourceSize());
-  forEachSource([&](const detail::SourceEval& src, const detail::PairEval* ev) {
-    out.middleCols<3>(3 * static_cast<Eigen::Index>(src.source)) = pointTerm(src, ev);
-  });
+  Eigen::MatrixXd out;
+  partialSourcePoints(out);
   return out;
 }
 
-Eigen::MatrixXd
-ImplicitPoseGradient::poseJacobian(const Eigen::MatrixXd& partial) const
+void
+ImplicitPoseGradient::toPoseJacobian(Eigen::MatrixXd& partial) const
 {
-  if (!valid())
-    return Eigen::MatrixXd::Zero(6, partial.cols());
-  return -lu_.solve(partial);
+  if (!valid()) {
+    partial.setZero();
+    return;
+  }
+  // Column by column with the 6 x 6 inverse, in place: a solve of the whole 6 x n
+  // matrix allocates two 6 x n temporaries and a packing buffer per call, which the
+  // allocator may hand back to the system and fault in again on the next call; a
+  // fixed-size solve per column costs ten times the product.
+  const Matrix6d minus_inverse = -lu_.inverse();
+  for (Eigen::Index j = 0; j < partial.cols(); ++j) {
+    const Vector6d column = partial.col(j);
+    partial.col(j).noalias() = minus_inverse * column;
+  }
+}
+
+void
+ImplicitPoseGradient::poseJacobianSourceWeights(Eigen::MatrixXd& out) const
+{
+  partialSourceWeights(out);
+  toPoseJacobian(out);
+}
+
+void
+ImplicitPoseGradient::poseJacobianTargetWeights(Eigen::MatrixXd& out) const
+{
+  partialTargetWeights(out);
+  toPoseJacobian(out);
+}
+
+void
+ImplicitPoseGradient::poseJacobianSourcePoints(Eigen::MatrixXd& out) const
+{
+  partialSourcePoints(out);
+  toPoseJacobian(out);
 }
 
 Eigen::MatrixXd
 ImplicitPoseGradient::poseJacobianSourceWeights() const
 {
-  return poseJacobian(partialSourceWeights());
+  Eigen::MatrixXd out;
+  poseJacobianSourceWeights(out);
+  return out;
 }
 
 Eigen::MatrixXd
 ImplicitPoseGradient::poseJacobianTargetWeights() const
 {
-  return poseJacobian(partialTargetWeights());
+  Eigen::MatrixXd out;
+  poseJacobianTargetWeights(out);
+  return out;
 }
 
 Eigen::MatrixXd
 ImplicitPoseGradient::poseJacobianSourcePoints() const
 {
-  return poseJacobian(partialSourcePoints());
+  Eigen::MatrixXd out;
+  poseJacobianSourcePoints(out);
+  return out;
 }
 
 ImplicitPoseGradient::Gradients

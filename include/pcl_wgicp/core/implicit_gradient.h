@@ -300,6 +300,13 @@ public:
   /** \brief d xi* / d a = -A^-1 dg/da (6 x 3N). */
   Eigen::MatrixXd poseJacobianSourcePoints() const;
 
+  /** \brief The same three Jacobians written into out, whose storage is reused when it
+   * already has the size: a caller that differentiates alignment after alignment (the
+   * PCL class keeps its Jacobians) allocates no 6 x N matrix per call. */
+  void poseJacobianSourceWeights(Eigen::MatrixXd& out) const;
+  void poseJacobianTargetWeights(Eigen::MatrixXd& out) const;
+  void poseJacobianSourcePoints(Eigen::MatrixXd& out) const;
+
   /** \brief dL/d(parameters) = -lambda^T dg/d(parameters), A^T lambda = dL/dxi,
    * in one pass over the pairs, without forming any Jacobian.
    * \param[in] dL_dxi gradient of the loss with respect to the left perturbation of T*
@@ -308,9 +315,14 @@ public:
                                   bool with_points = true) const;
 
 private:
-  /** -H^-1 partial: the pose Jacobian from a partial derivative of the gradient;
-   * zero when the Hessian is singular. */
-  Eigen::MatrixXd poseJacobian(const Eigen::MatrixXd& partial) const;
+  /** The partial derivatives, written into out (resized, then filled). */
+  void partialSourceWeights(Eigen::MatrixXd& out) const;
+  void partialTargetWeights(Eigen::MatrixXd& out) const;
+  void partialSourcePoints(Eigen::MatrixXd& out) const;
+
+  /** partial <- -A^-1 partial, in place: the pose Jacobian from a partial derivative of
+   * the gradient; zero when A is singular. */
+  void toPoseJacobian(Eigen::MatrixXd& partial) const;
 
   Eigen::Index sourceSize() const
   {

@@ -54,9 +54,10 @@ WeightedGeneralizedIterativeClosestPoint<PointSource, PointTarget, Scalar>::
       final_transformation_.template cast<double>(),
       why,
       [&](const core::ImplicitPoseGradient& gradient, const Eigen::Matrix4d&) {
-        jacobian_source_weights_ = gradient.poseJacobianSourceWeights();
-        jacobian_target_weights_ = gradient.poseJacobianTargetWeights();
-        jacobian_source_points_ = gradient.poseJacobianSourcePoints();
+        // Into the members' storage: no 6 x N matrix is allocated per call.
+        gradient.poseJacobianSourceWeights(jacobian_source_weights_);
+        gradient.poseJacobianTargetWeights(jacobian_target_weights_);
+        gradient.poseJacobianSourcePoints(jacobian_source_points_);
       });
   if (!ok)
     PCL_ERROR("[pcl_wgicp::%s::computeGradients] no gradient: %s\n",
