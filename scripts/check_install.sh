@@ -16,6 +16,7 @@ unset LD_LIBRARY_PATH PCL_WGICP_MODEL_DIR
 fail() { echo "check_install.sh: $*" >&2; exit 1; }
 step() { echo "== $*"; }
 
+source scripts/generator.sh
 [ -f build/CMakeCache.txt ] || cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 programs=()
 for f in examples/*.cpp; do programs+=("$(basename "$f" .cpp)"); done

@@ -16,6 +16,7 @@
 # Real-data tests skip here (PCL_WGICP_SANITIZE_DATA=1 runs them too, slow under ASan).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/generator.sh
 what="${1:-all}"
 jobs="${PCL_WGICP_JOBS:-$(nproc)}"
 data_dir="$(pwd)/build-asan/no-data"
