@@ -193,9 +193,8 @@ XyPlot::arrange(Canvas& canvas, PlotAxes& axes) const
     };
     // The corner with the fewest data points under the box; the scale bar owns bottom
     // right.
-    const auto best = [&](bool top_only) {
-      LegendPlace place = LegendPlace::TOP_LEFT;
-      std::size_t fewest = std::numeric_limits<std::size_t>::max();
+    const auto placeBest = [&](bool top_only) {
+      layout.legend_covered = std::numeric_limits<std::size_t>::max();
       for (const LegendPlace p : { LegendPlace::TOP_LEFT,
                                    LegendPlace::TOP_RIGHT,
                                    LegendPlace::BOTTOM_LEFT,
@@ -205,13 +204,16 @@ XyPlot::arrange(Canvas& canvas, PlotAxes& axes) const
         if (top_only && p != LegendPlace::TOP_LEFT && p != LegendPlace::TOP_RIGHT)
           continue;
         const std::size_t n = covered(p);
-        if (n < fewest)
-          fewest = n, place = p;
+        if (n < layout.legend_covered)
+          layout.legend_covered = n, layout.legend = p;
       }
-      return place;
     };
-    layout.legend = legend_place_ == LegendPlace::BEST ? best(false) : legend_place_;
-    layout.legend_covered = covered(layout.legend);
+    if (legend_place_ == LegendPlace::BEST) {
+      placeBest(false);
+    } else {
+      layout.legend = legend_place_;
+      layout.legend_covered = covered(legend_place_);
+    }
     // Every corner hides data: make room above it by raising the top of the y range so
     // that the highest value sits a few pixels below the box (only where that leaves
     // the data most of the panel's height).
@@ -223,8 +225,7 @@ XyPlot::arrange(Canvas& canvas, PlotAxes& axes) const
       shown.hi = (high - room * shown.lo) / (1.0 - room);
       Interval xs = axes.xRange();
       axes.setRanges(xs, shown, false, 0.0);
-      layout.legend = best(true);
-      layout.legend_covered = covered(layout.legend);
+      placeBest(true);
     }
     const auto o = origin(layout.legend);
     layout.legend_x = o.first;
