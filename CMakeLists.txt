@@ -9,7 +9,7 @@ option(PCL_WGICP_USE_CCACHE "Compile through ccache when it is installed" ON)
 option(PCL_WGICP_WERROR "Treat compiler warnings as errors in our own targets" OFF)
 option(PCL_WGICP_UNITY_BUILD "Compile the library's files in batches (a faster clean build)" ON)
 set(PCL_WGICP_UNITY_BATCHES 2 CACHE STRING
-    "Unity batches of the library and of the tests each (fewer: PCL's and Eigen's headers parsed fewer times; as many as cores: all cores busy)")
+    "Unity batches of the library (fewer: PCL's and Eigen's headers parsed fewer times; as many as cores: all cores busy)")
 option(PCL_WGICP_UNITY_TESTS "Compile the tests in batches into one executable (else one per file)" ON)
 option(PCL_WGICP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 option(PCL_WGICP_PRECOMPILED_HEADERS
@@ -23,6 +23,17 @@ set(PCL_WGICP_CORE_ONLY_MODULES "core;common;io" CACHE STRING
 set(PCL_WGICP_CORE_ONLY_TESTS
     "common;atomic_file;wgicp_core;weight_network;point_features;cell_neighbourhoods;model_io;model_path;model_cache;sequence_io;pose_formats;fuzz_regressions;deskew"
     CACHE STRING "With PCL_WGICP_CORE_ONLY: the tests/test_<unit>.cpp to build")
+# The tests: one batch compiles each template they share (Eigen's solvers, PCL's clouds and
+# readers, GoogleTest's) once, and costs a quarter less than two batches; it is the longest
+# compile of a build, and the library's files keep the other core busy meanwhile. The
+# core-only build has few tests and deals them to two batches.
+if(PCL_WGICP_CORE_ONLY)
+  set(PCL_WGICP_UNITY_TEST_BATCHES_DEFAULT 2)
+else()
+  set(PCL_WGICP_UNITY_TEST_BATCHES_DEFAULT 1)
+endif()
+set(PCL_WGICP_UNITY_TEST_BATCHES ${PCL_WGICP_UNITY_TEST_BATCHES_DEFAULT} CACHE STRING
+    "Unity batches of the tests (with PCL_WGICP_UNITY_TESTS)")
 # ThreadSanitizer cannot see the synchronisation inside Debian's (uninstrumented) oneTBB, but it
 # can see OpenMP's through libarcher: the sanitizer script's TSan build runs the same loops on
 # OpenMP (common/parallel.h) to check the library's own code for races.
@@ -91,13 +102,13 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
 set(PCL_WGICP_PCH_HEADERS <pcl/point_cloud.h> <pcl/point_types.h> <Eigen/Core>
     <Eigen/Geometry> <Eigen/StdVector> <algorithm> <cmath> <functional> <memory> <string>
     <vector>)
-# pcl_wgicp_unity_batches(<target> <sources...>): compile the sources in
-# PCL_WGICP_UNITY_BATCHES unity batches, dealt to them in turn (in the order given), so that
-# the batches take about as long and end together.
-function(pcl_wgicp_unity_batches target)
+# pcl_wgicp_unity_batches(<target> <batches> <sources...>): compile the sources in
+# <batches> unity batches, dealt to them in turn (in the order given), so that the batches
+# take about as long and end together.
+function(pcl_wgicp_unity_batches target batches)
   set(index 0)
   foreach(source ${ARGN})
-    math(EXPR batch "${index} % ${PCL_WGICP_UNITY_BATCHES}")
+    math(EXPR batch "${index} % ${batches}")
     set_source_files_properties(${source} TARGET_DIRECTORY ${target} PROPERTIES
                                 UNITY_GROUP batch_${batch})
     math(EXPR index "${index} + 1")
@@ -116,8 +127,8 @@ function(pcl_wgicp_precompile target)
 endfunction()
 
 # pcl_wgicp_precompile_shared(<target> <owner variable> <extra headers...>): targets that share
-# one precompiled header (the programs, the benchmarks, the tests one per file). The first, while
-# the owner variable is empty, builds it and becomes the owner; the others reuse the owner's.
+# one precompiled header (the core-only build's tests, one per file). The first, while the owner
+# variable is empty, builds it and becomes the owner; the others reuse the owner's.
 function(pcl_wgicp_precompile_shared target owner_variable)
   if(NOT PCL_WGICP_PRECOMPILED_HEADERS)
     return()
@@ -130,56 +141,45 @@ function(pcl_wgicp_precompile_shared target owner_variable)
   endif()
 endfunction()
 
-file(GLOB_RECURSE PCL_WGICP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(PCL_WGICP_CORE_ONLY)
-  string(REPLACE ";" "|" PCL_WGICP_CORE_ONLY_REGEX "${PCL_WGICP_CORE_ONLY_MODULES}")
-  list(FILTER PCL_WGICP_SOURCES INCLUDE REGEX
-       "/src/(${PCL_WGICP_CORE_ONLY_REGEX})/|/src/model_path[.]cpp$")
   set(PCL_WGICP_BUILD_EXAMPLES OFF)
   set(PCL_WGICP_BUILD_BENCHMARKS OFF)
 endif()
-add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
-# Unity build: the library's files are compiled in batches, so PCL's and Eigen's headers are
-# parsed, and their templates instantiated, once per batch instead of once per file. The
-# explicit-instantiation units stay alone: each defines PCL_WGICP_COMPILING_INSTANTIATIONS
-# before its first include to get the template bodies. So does the kd-tree's search: in a
-# batch, a large unit, GCC inlines less into nanoflann's recursive search, and the
-# registration executed 7 % more instructions (docs/BENCHMARKS.md).
-if(PCL_WGICP_UNITY_BUILD)
-  set(PCL_WGICP_BATCHED_SOURCES ${PCL_WGICP_SOURCES})
-  list(FILTER PCL_WGICP_BATCHED_SOURCES EXCLUDE REGEX
-       "/src/(wgicp_[^/]*|point_weight_estimation|core/kdtree)[.]cpp$")
-  pcl_wgicp_unity_batches(pcl_wgicp ${PCL_WGICP_BATCHED_SOURCES})
-endif()
-add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)
-pcl_wgicp_precompile(pcl_wgicp)
-target_include_directories(pcl_wgicp PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_include_directories(pcl_wgicp SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
-target_link_libraries(pcl_wgicp PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen OpenMP::OpenMP_CXX
-                      PRIVATE $<$<NOT:$<BOOL:${PCL_WGICP_PARALLEL_OPENMP}>>:TBB::tbb>
-                              PkgConfig::CAIRO Ceres::ceres ${CMAKE_DL_LIBS}
-                              $<BUILD_INTERFACE:pcl_wgicp_warnings>)
-if(PCL_WGICP_PARALLEL_OPENMP)
-  target_compile_definitions(pcl_wgicp PRIVATE PCL_WGICP_PARALLEL_OPENMP)
-endif()
-target_compile_definitions(pcl_wgicp PUBLIC ${PCL_DEFINITIONS}
-  # The library's loops are its parallel unit: Eigen's own OpenMP products inside them
-  # would open nested teams.
-  PRIVATE EIGEN_DONT_PARALLELIZE
-          PCL_WGICP_MODEL_INSTALL_DIR="${PCL_WGICP_MODEL_INSTALL_DIR}"
-          PCL_WGICP_LIB_TO_MODEL_DIR="${PCL_WGICP_LIB_TO_MODEL_DIR}"
-          PCL_WGICP_MODEL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
-target_compile_features(pcl_wgicp PUBLIC cxx_std_17)
-set_target_properties(pcl_wgicp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
-# The tests before the programs: a build starts its longest compiles (the test batches)
-# first.
+# The programs, the tests and the benchmarks include the registration's public header: they
+# share one precompiled header of it and the third-party headers, built once by this target
+# (an empty file, which the build does not compile itself). The headers of GoogleTest and Google Benchmark stay out of it: each is
+# parsed by the one target that uses it (the tests are one batch). GCC uses the header in a
+# target with definitions of its own (the tests' data folder) because no precompiled header
+# mentions them (-Winvalid-pch warns otherwise; -Werror in CI fails).
+if(PCL_WGICP_PRECOMPILED_HEADERS AND NOT PCL_WGICP_CORE_ONLY
+   AND (PCL_WGICP_BUILD_TESTS OR PCL_WGICP_BUILD_EXAMPLES OR PCL_WGICP_BUILD_BENCHMARKS))
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp_consumer_pch.cpp
+       CONTENT "// The programs' and tests' precompiled header is built with this file.\n")
+  add_library(pcl_wgicp_consumer_pch OBJECT EXCLUDE_FROM_ALL
+              ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp_consumer_pch.cpp)
+  target_link_libraries(pcl_wgicp_consumer_pch PRIVATE pcl_wgicp pcl_wgicp_warnings)
+  pcl_wgicp_precompile(pcl_wgicp_consumer_pch <pcl_wgicp/wgicp.h> <pcl/io/pcd_io.h>)
+endif()
+# pcl_wgicp_precompile_consumer(<target>): a program, test or benchmark uses the shared
+# precompiled header.
+function(pcl_wgicp_precompile_consumer target)
+  if(TARGET pcl_wgicp_consumer_pch)
+    target_precompile_headers(${target} REUSE_FROM pcl_wgicp_consumer_pch)
+  endif()
+endfunction()
+
+# The tests before the library and the programs. Ninja (1.11, Debian 12's) starts the jobs
+# that are ready in the order build.ninja lists them, and CMake lists a folder's targets in the
+# order the folders are added: so the test batch, the longest compile, starts as soon as the
+# shared precompiled header is built, and the library's files keep the other core busy. With
+# the library first, the test batch waited for every library file and the build took 214
+# instead of about 185 s (docs/BENCHMARKS.md).
 if(PCL_WGICP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+add_subdirectory(src)
 if(PCL_WGICP_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()

@@ -19,11 +19,13 @@
 #include "check_options.h"
 #include "local_map.h"
 
+#include <pcl/common/io.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/registration/gicp.h>
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <utility>
 
 namespace pcl_wgicp
@@ -67,14 +69,30 @@ handOver(Registration& reg, const Frame& frame, Side side)
            : reg.setTargetWeights(*frame.weights);
 }
 
+/** The pcl::GICP baseline runs on the points' coordinates, which are all it reads: one
+ * instantiation of PCL's GICP (its compile is costly) serves every point type. */
+using PclGicp = CountingRegistration<
+    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>>;
+
+template <typename PointT>
+pcl::PointCloud<pcl::PointXYZ>::ConstPtr
+coordinates(const typename pcl::PointCloud<PointT>::ConstPtr& cloud)
+{
+  if constexpr (std::is_same_v<PointT, pcl::PointXYZ>) {
+    return cloud;
+  } else {
+    pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+    pcl::copyPointCloud(*cloud, *xyz);
+    return xyz;
+  }
+}
+
 } // namespace
 
 template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Impl {
   CountingRegistration<WeightedGeneralizedIterativeClosestPoint<PointT, PointT, Scalar>>
       wgicp;
-  std::unique_ptr<
-      CountingRegistration<pcl::GeneralizedIterativeClosestPoint<PointT, PointT>>>
-      pcl_gicp;
+  std::unique_ptr<PclGicp> pcl_gicp;
   std::unique_ptr<PointWeightEstimation<PointT>> estimator;
   /** The previous frame: the next alignment's target (frame-to-frame). */
   Frame target;
@@ -110,8 +128,7 @@ Odometry<PointT, Scalar>::Odometry(const OdometryOptions& options)
   reg.setRejectionThreshold(options_.rejection_threshold);
   reg.setMotionPrior(options_.motion_prior);
   if (options_.method == RegistrationMethod::PCL_GICP) {
-    impl_->pcl_gicp.reset(new CountingRegistration<
-                          pcl::GeneralizedIterativeClosestPoint<PointT, PointT>>);
+    impl_->pcl_gicp.reset(new PclGicp);
     impl_->pcl_gicp->setMaxCorrespondenceDistance(options_.max_correspondence_distance);
   }
   if (!options_.model.empty()) {
@@ -342,13 +359,13 @@ Odometry<PointT, Scalar>::align(const Frame& frame,
   const Eigen::Matrix4d start
       = to_map ? Eigen::Matrix4d(records_.back().pose * guess) : guess;
   const auto t = Clock::now();
-  Cloud aligned;
   Eigen::Matrix4d T;
   if (impl_->pcl_gicp) {
     auto& reg = *impl_->pcl_gicp;
-    reg.setInputSource(frame.cloud);
+    reg.setInputSource(coordinates<PointT>(frame.cloud));
     if (!to_map) // scan-to-map: the local map was set when it was built
-      reg.setInputTarget(impl_->target.cloud);
+      reg.setInputTarget(coordinates<PointT>(impl_->target.cloud));
+    pcl::PointCloud<pcl::PointXYZ> aligned;
     reg.align(aligned, start.cast<float>());
     record.converged = reg.hasConverged();
     record.iterations = reg.iterations();
@@ -358,6 +375,7 @@ Odometry<PointT, Scalar>::align(const Frame& frame,
     handOver(reg, frame, Side::Source);
     // The target (previous frame, its tree, covariances and weights) is already in
     // place.
+    Cloud aligned;
     reg.align(aligned, start.template cast<Scalar>());
     record.converged = reg.hasConverged();
     record.iterations = reg.iterations();
@@ -409,7 +427,7 @@ Odometry<PointT, Scalar>::updateLocalMap(const Frame& frame,
   local_map.add(frame.cloud, frame.weights, pose);
   const typename Cloud::Ptr& map = local_map.cloud();
   if (impl_->pcl_gicp) {
-    impl_->pcl_gicp->setInputTarget(map);
+    impl_->pcl_gicp->setInputTarget(coordinates<PointT>(map));
   } else {
     auto& reg = impl_->wgicp;
     reg.setInputTarget(map); // its covariances are computed at the next alignment
