@@ -16,7 +16,7 @@ add_library(pcl_wgicp SHARED ${PCL_WGICP_SOURCES})
 if(PCL_WGICP_UNITY_BUILD)
   set(PCL_WGICP_BATCHED_SOURCES ${PCL_WGICP_SOURCES})
   list(FILTER PCL_WGICP_BATCHED_SOURCES EXCLUDE REGEX
-       "/src/(wgicp_[^/]*|point_weight_estimation|core/kdtree)[.]cpp$")
+       "/src/(wgicp_[^/]*|core/kdtree)[.]cpp$")
   pcl_wgicp_unity_batches(pcl_wgicp ${PCL_WGICP_UNITY_BATCHES} ${PCL_WGICP_BATCHED_SOURCES})
 endif()
 add_library(pcl_wgicp::pcl_wgicp ALIAS pcl_wgicp)

@@ -1,9 +1,11 @@
-// Pre-compiled WeightedGeneralizedIterativeClosestPoint for PCL's point types
-// pcl::PointXYZ and pcl::PointXYZI, Scalar float and double (wgicp.h).
+// Pre-compiled WeightedGeneralizedIterativeClosestPoint (Scalar float and double, wgicp.h) and
+// PointWeightEstimation (point_weight_estimation.h) for PCL's point types pcl::PointXYZ and
+// pcl::PointXYZI: one translation unit, so the headers and PCL's bases are compiled once.
 #define PCL_WGICP_COMPILING_INSTANTIATIONS
 // PCL compiles its searches for its own point types: their template bodies are not
 // needed.
 #define PCL_WGICP_PCL_PRECOMPILED_TYPE
+#include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
 template class pcl_wgicp::
@@ -14,3 +16,8 @@ template class pcl_wgicp::
     WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, float>;
 template class pcl_wgicp::
     WeightedGeneralizedIterativeClosestPoint<pcl::PointXYZI, pcl::PointXYZI, double>;
+
+template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZ>;
+template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZI>;
+template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZ, pcl_wgicp::PointXYZW>;
+template class pcl_wgicp::PointWeightEstimation<pcl::PointXYZI, pcl_wgicp::PointXYZIW>;
