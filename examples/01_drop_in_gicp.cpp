@@ -9,7 +9,6 @@
 #include <pcl_wgicp/wgicp.h>
 
 #include <pcl/common/transforms.h>
-#include <pcl/console/print.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>

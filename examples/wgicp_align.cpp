@@ -17,13 +17,9 @@
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
-#include <pcl/PCLPointCloud2.h>
 #include <pcl/common/transforms.h>
 #include <pcl/console/parse.h>
-#include <pcl/conversions.h>
-#include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
 
 #include <omp.h>
 

@@ -1,6 +1,7 @@
-// Pre-compiled WeightedGeneralizedIterativeClosestPoint (Scalar float and double, wgicp.h) and
-// PointWeightEstimation (point_weight_estimation.h) for PCL's point types pcl::PointXYZ and
-// pcl::PointXYZI: one translation unit, so the headers and PCL's bases are compiled once.
+// Pre-compiled WeightedGeneralizedIterativeClosestPoint (Scalar float and double,
+// wgicp.h) and PointWeightEstimation (point_weight_estimation.h) for PCL's point types
+// pcl::PointXYZ and pcl::PointXYZI: one translation unit, so the headers are parsed
+// once.
 #define PCL_WGICP_COMPILING_INSTANTIATIONS
 // PCL compiles its searches for its own point types: their template bodies are not
 // needed.

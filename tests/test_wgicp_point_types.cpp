@@ -6,8 +6,6 @@
 #include "registration_test_utils.h"
 #include "synthetic_scene.h"
 
-#include <pcl/common/transforms.h>
-
 #include <gtest/gtest.h>
 
 #include <type_traits>

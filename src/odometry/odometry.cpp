@@ -20,7 +20,6 @@
 #include "local_map.h"
 
 #include <pcl/common/io.h>
-#include <pcl/filters/voxel_grid.h>
 #include <pcl/registration/gicp.h>
 
 #include <algorithm>

@@ -7,8 +7,6 @@
 #include <pcl_wgicp/core/point_features.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
-#include <pcl/filters/voxel_grid.h>
-
 #include <Eigen/LU>
 
 #include <algorithm>
