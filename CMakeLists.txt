@@ -148,10 +148,10 @@ endif()
 
 # The programs, the tests and the benchmarks include the registration's public header: they
 # share one precompiled header of it and the third-party headers, built once by this target
-# (an empty file, which the build does not compile itself). The headers of GoogleTest and Google Benchmark stay out of it: each is
-# parsed by the one target that uses it (the tests are one batch). GCC uses the header in a
-# target with definitions of its own (the tests' data folder) because no precompiled header
-# mentions them (-Winvalid-pch warns otherwise; -Werror in CI fails).
+# (its one source is an empty file). The headers of GoogleTest and Google Benchmark stay out
+# of it: each is parsed by the one target that uses it (the tests are one batch). GCC uses the
+# header in a target with definitions of its own (the tests' data folder) because no
+# precompiled header mentions them (-Winvalid-pch warns otherwise; -Werror in CI fails).
 if(PCL_WGICP_PRECOMPILED_HEADERS AND NOT PCL_WGICP_CORE_ONLY
    AND (PCL_WGICP_BUILD_TESTS OR PCL_WGICP_BUILD_EXAMPLES OR PCL_WGICP_BUILD_BENCHMARKS))
   file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp_consumer_pch.cpp
@@ -173,8 +173,8 @@ endfunction()
 # that are ready in the order build.ninja lists them, and CMake lists a folder's targets in the
 # order the folders are added: so the test batch, the longest compile, starts as soon as the
 # shared precompiled header is built, and the library's files keep the other core busy. With
-# the library first, the test batch waited for every library file and the build took 214
-# instead of about 185 s (docs/BENCHMARKS.md).
+# the library first, the test batch started only after every library file, 95 s into a
+# 214 s build (docs/BENCHMARKS.md).
 if(PCL_WGICP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
