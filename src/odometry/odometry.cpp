@@ -92,6 +92,9 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
   CountingRegistration<WeightedGeneralizedIterativeClosestPoint<PointT, PointT, Scalar>>
       wgicp;
   std::unique_ptr<PclGicp> pcl_gicp;
+  /** The pcl::GICP baseline's coordinates of the frame registered last and of its
+   * target (frame-to-frame): the source's copy becomes the next target's. */
+  pcl::PointCloud<pcl::PointXYZ>::ConstPtr pcl_source, pcl_target;
   std::unique_ptr<PointWeightEstimation<PointT>> estimator;
   /** The previous frame: the next alignment's target (frame-to-frame). */
   Frame target;
@@ -146,6 +149,8 @@ Odometry<PointT, Scalar>::reset()
 {
   records_.clear();
   impl_->target = Frame();
+  impl_->pcl_source.reset();
+  impl_->pcl_target.reset();
   impl_->velocity.setIdentity();
   impl_->local_map.clear();
   impl_->last = Frame();
@@ -361,9 +366,10 @@ Odometry<PointT, Scalar>::align(const Frame& frame,
   Eigen::Matrix4d T;
   if (impl_->pcl_gicp) {
     auto& reg = *impl_->pcl_gicp;
-    reg.setInputSource(coordinates<PointT>(frame.cloud));
+    impl_->pcl_source = coordinates<PointT>(frame.cloud);
+    reg.setInputSource(impl_->pcl_source);
     if (!to_map) // scan-to-map: the local map was set when it was built
-      reg.setInputTarget(coordinates<PointT>(impl_->target.cloud));
+      reg.setInputTarget(impl_->pcl_target);
     pcl::PointCloud<pcl::PointXYZ> aligned;
     reg.align(aligned, start.cast<float>());
     record.converged = reg.hasConverged();
@@ -443,8 +449,12 @@ void
 Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
 {
   impl_->target = frame;
-  if (impl_->pcl_gicp)
+  if (impl_->pcl_gicp) {
+    // After the first frame, the frame's coordinates were copied to register it.
+    impl_->pcl_target
+        = records_.empty() ? coordinates<PointT>(frame.cloud) : impl_->pcl_source;
     return;
+  }
   auto& reg = impl_->wgicp;
   if (records_.empty()) { // the first frame (or the first after reset) is only a target
     handOver(reg, frame, Side::Target);
