@@ -1,13 +1,13 @@
 // WeightedGeneralizedIterativeClosestPoint as a drop-in for
 // pcl::GeneralizedIterativeClosestPoint: PCL's own GICP checks, accuracy on a real
 // outdoor pair, parity with pcl::GICP.
+#include <pcl_wgicp/pcl_gicp.h>
 #include <pcl_wgicp/wgicp.h>
 
 #include "registration_test_utils.h"
 #include "test_data.h"
 
 #include <pcl/common/transforms.h>
-#include <pcl/registration/gicp.h>
 
 #include <gtest/gtest.h>
 

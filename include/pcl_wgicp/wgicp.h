@@ -114,6 +114,11 @@ public:
    * transformation epsilon 5e-4, max correspondence distance 5 m, 20 optimizer
    * iterations. */
   WeightedGeneralizedIterativeClosestPoint();
+  /** \brief Defined with the template bodies (impl/wgicp.hpp), not inline: a
+   * translation unit that destroys a pre-compiled registration then instantiates
+   * nothing of PCL's pcl::IterativeClosestPoint base (an inline destructor would need
+   * its virtual table, and with it all of ICP's virtual functions). */
+  ~WeightedGeneralizedIterativeClosestPoint() override;
 
   /** \brief Provide the source cloud. Resets the source covariances, weights
    * and search tree (set them after the cloud). */

@@ -13,6 +13,7 @@
 #include <pcl_wgicp/core/angles.h>
 #include <pcl_wgicp/core/se3.h>
 
+#include <pcl_wgicp/pcl_gicp.h>
 #include <pcl_wgicp/point_weight_estimation.h>
 #include <pcl_wgicp/wgicp.h>
 
@@ -20,7 +21,6 @@
 #include "local_map.h"
 
 #include <pcl/common/io.h>
-#include <pcl/registration/gicp.h>
 
 #include <algorithm>
 #include <cmath>

@@ -43,6 +43,9 @@ PCL_WGICP_CLASS::WeightedGeneralizedIterativeClosestPoint()
   tree_reciprocal_ = default_source_tree_;
 }
 
+PCL_WGICP_TEMPLATE PCL_WGICP_CLASS::~WeightedGeneralizedIterativeClosestPoint()
+    = default;
+
 PCL_WGICP_TEMPLATE void
 PCL_WGICP_CLASS::setInputSource(const PointCloudSourceConstPtr& cloud)
 {
@@ -135,18 +138,8 @@ PCL_WGICP_CLASS::setTargetWeights(std::vector<float> weights)
 PCL_WGICP_TEMPLATE void
 PCL_WGICP_CLASS::syncCore()
 {
-  core::CloudState& source = core_.source();
-  core::CloudState& target = core_.target();
-  core::KdTree::Points points;
-  std::vector<double> field;
-  if (source.dirty && input_) {
-    detail::toPoints(*input_, points, &field);
-    source.assign(std::move(points), std::move(field));
-  }
-  if (target.dirty && target_) {
-    detail::toPoints(*target_, points, &field);
-    target.assign(std::move(points), std::move(field));
-  }
+  detail::syncState(core_.source(), input_.get());
+  detail::syncState(core_.target(), target_.get());
   core::WeightedGicpSettings& s = core_.settings();
   s.max_iterations = max_iterations_;
   s.translation_epsilon = transformation_epsilon_;
@@ -232,12 +225,7 @@ PCL_WGICP_CLASS::getFitnessScore(double max_range)
     return std::numeric_limits<double>::max();
   if (tree_ != default_target_tree_)
     return Registration::getFitnessScore(max_range);
-  if (core_.target().dirty) {
-    core::KdTree::Points points;
-    std::vector<double> field;
-    detail::toPoints(*target_, points, &field);
-    core_.target().assign(std::move(points), std::move(field));
-  }
+  detail::syncState(core_.target(), target_.get());
   core::KdTree::Points source;
   detail::toPoints(*input_, source);
   return core_.fitnessScore(

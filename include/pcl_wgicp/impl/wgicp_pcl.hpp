@@ -8,6 +8,7 @@
  */
 #pragma once
 
+#include <pcl_wgicp/core/cloud_state.h>
 #include <pcl_wgicp/core/covariance.h>
 #include <pcl_wgicp/core/wgicp_factor.h>
 #include <pcl_wgicp/point_types.h>
@@ -28,6 +29,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace pcl_wgicp
@@ -78,6 +80,20 @@ toPoints(const pcl::PointCloud<PointT>& cloud,
       (*field_weights)[i] = static_cast<double>(value);
     }
   }
+}
+
+/** A cloud state that is out of date (a new cloud was set) takes the cloud's points and
+ * `weight` field values; a null cloud leaves it as it is. */
+template <typename PointT>
+void
+syncState(core::CloudState& state, const pcl::PointCloud<PointT>* cloud)
+{
+  if (!state.dirty || !cloud)
+    return;
+  core::KdTree::Points points;
+  std::vector<double> field;
+  toPoints(*cloud, points, &field);
+  state.assign(std::move(points), std::move(field));
 }
 
 /** Covariances through a pcl::search tree (the user's search method). */
