@@ -23,12 +23,20 @@ function(pcl_wgicp_precompile_test target owner_variable)
   endif()
 endfunction()
 
+# Helpers every test may use (registration_test_utils.h: PCD loading and voxel filtering),
+# compiled once: in the test batch when the tests are one executable, otherwise as a library.
+file(GLOB PCL_WGICP_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+
 function(pcl_wgicp_add_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_test_support pcl_wgicp_warnings
-                        GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_warnings GTest::gtest_main)
+  if(NOT PCL_WGICP_UNITY_TESTS)
+    target_link_libraries(${name} PRIVATE pcl_wgicp_test_support)
+  endif()
   target_compile_definitions(${name} PRIVATE PCL_WGICP_DATA_DIR="${PCL_WGICP_DATA_DIR}")
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                             ${CMAKE_CURRENT_SOURCE_DIR}/support)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 600)
 endfunction()
@@ -36,7 +44,7 @@ endfunction()
 if(PCL_WGICP_UNITY_TESTS)
   # One executable, compiled in batches of test files: each test file keeps its helpers in
   # a namespace of its own, so the files of a batch do not see each other's.
-  pcl_wgicp_add_test(pcl_wgicp_tests ${PCL_WGICP_TEST_SOURCES})
+  pcl_wgicp_add_test(pcl_wgicp_tests ${PCL_WGICP_TEST_SOURCES} ${PCL_WGICP_TEST_SUPPORT_SOURCES})
   set(owner "")
   pcl_wgicp_precompile_test(pcl_wgicp_tests owner)
   # PCL_WGICP_UNITY_TEST_BATCHES batches (CMakeLists.txt), dealt to them in turn, the
@@ -45,7 +53,8 @@ if(PCL_WGICP_UNITY_TESTS)
   list(FILTER dealt INCLUDE REGEX "/test_wgicp[^/]*[.]cpp$")
   set(rest ${PCL_WGICP_TEST_SOURCES})
   list(FILTER rest EXCLUDE REGEX "/test_wgicp[^/]*[.]cpp$")
-  pcl_wgicp_unity_batches(pcl_wgicp_tests ${PCL_WGICP_UNITY_TEST_BATCHES} ${dealt} ${rest})
+  pcl_wgicp_unity_batches(pcl_wgicp_tests ${PCL_WGICP_UNITY_TEST_BATCHES} ${dealt} ${rest}
+                          ${PCL_WGICP_TEST_SUPPORT_SOURCES})
 else()
   # Every tests/test_<unit>.cpp is one gtest executable.
   set(owner "")
@@ -56,13 +65,10 @@ else()
   endforeach()
 endif()
 
-# Helpers every test may use, compiled once: PCD loading and voxel filtering
-# (registration_test_utils.h). Defined after the tests, so that ninja starts the test batch
-# first (CMakeLists.txt).
-file(GLOB PCL_WGICP_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS
-     ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
-add_library(pcl_wgicp_test_support STATIC ${PCL_WGICP_TEST_SUPPORT_SOURCES})
-target_link_libraries(pcl_wgicp_test_support PUBLIC pcl_wgicp PRIVATE pcl_wgicp_warnings)
-target_include_directories(pcl_wgicp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-                           ${CMAKE_CURRENT_SOURCE_DIR}/support)
-pcl_wgicp_precompile_consumer(pcl_wgicp_test_support)
+if(NOT PCL_WGICP_UNITY_TESTS)
+  add_library(pcl_wgicp_test_support STATIC ${PCL_WGICP_TEST_SUPPORT_SOURCES})
+  target_link_libraries(pcl_wgicp_test_support PUBLIC pcl_wgicp PRIVATE pcl_wgicp_warnings)
+  target_include_directories(pcl_wgicp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                             ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  pcl_wgicp_precompile_consumer(pcl_wgicp_test_support)
+endif()
