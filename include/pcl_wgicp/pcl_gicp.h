@@ -1,6 +1,6 @@
 /**
  * pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>, the baseline the
- * library compares with (the odometry pipeline's `pcl_gicp` option, the tests' parity
+ * library compares with (odometry's RegistrationMethod::PCL_GICP, the tests' parity
  * checks), pre-compiled in the library with the PCL classes it is built of
  * (src/wgicp_pcl_types.cpp). Include this header instead of <pcl/registration/gicp.h>
  * and none of them is compiled again in your translation unit (about 6 s of a GCC -O3
