@@ -92,12 +92,7 @@ template <typename PointT, typename Scalar> struct Odometry<PointT, Scalar>::Imp
   CountingRegistration<WeightedGeneralizedIterativeClosestPoint<PointT, PointT, Scalar>>
       wgicp;
   std::unique_ptr<PclGicp> pcl_gicp;
-  /** The pcl::GICP baseline's coordinates of the frame registered last and of its
-   * target (frame-to-frame): the source's copy becomes the next target's. */
-  pcl::PointCloud<pcl::PointXYZ>::ConstPtr pcl_source, pcl_target;
   std::unique_ptr<PointWeightEstimation<PointT>> estimator;
-  /** The previous frame: the next alignment's target (frame-to-frame). */
-  Frame target;
   Eigen::Matrix4d velocity = Eigen::Matrix4d::Identity();
   /** Scan-to-map: the recent keyframes and the local map built from them. */
   LocalMap<PointT> local_map;
@@ -148,9 +143,6 @@ void
 Odometry<PointT, Scalar>::reset()
 {
   records_.clear();
-  impl_->target = Frame();
-  impl_->pcl_source.reset();
-  impl_->pcl_target.reset();
   impl_->velocity.setIdentity();
   impl_->local_map.clear();
   impl_->last = Frame();
@@ -366,10 +358,9 @@ Odometry<PointT, Scalar>::align(const Frame& frame,
   Eigen::Matrix4d T;
   if (impl_->pcl_gicp) {
     auto& reg = *impl_->pcl_gicp;
-    impl_->pcl_source = coordinates<PointT>(frame.cloud);
-    reg.setInputSource(impl_->pcl_source);
-    if (!to_map) // scan-to-map: the local map was set when it was built
-      reg.setInputTarget(impl_->pcl_target);
+    // The target (the previous frame's coordinates, or the local map) is already in
+    // place.
+    reg.setInputSource(coordinates<PointT>(frame.cloud));
     pcl::PointCloud<pcl::PointXYZ> aligned;
     reg.align(aligned, start.cast<float>());
     record.converged = reg.hasConverged();
@@ -448,11 +439,12 @@ template <typename PointT, typename Scalar>
 void
 Odometry<PointT, Scalar>::keepAsTarget(const Frame& frame)
 {
-  impl_->target = frame;
   if (impl_->pcl_gicp) {
-    // After the first frame, the frame's coordinates were copied to register it.
-    impl_->pcl_target
-        = records_.empty() ? coordinates<PointT>(frame.cloud) : impl_->pcl_source;
+    // After the first frame, the frame's coordinates were copied to register it: that
+    // copy, the registration's source, becomes its target.
+    auto& reg = *impl_->pcl_gicp;
+    reg.setInputTarget(records_.empty() ? coordinates<PointT>(frame.cloud)
+                                        : reg.getInputSource());
     return;
   }
   auto& reg = impl_->wgicp;
