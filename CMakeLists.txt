@@ -34,6 +34,12 @@ else()
 endif()
 set(PCL_WGICP_UNITY_TEST_BATCHES ${PCL_WGICP_UNITY_TEST_BATCHES_DEFAULT} CACHE STRING
     "Unity batches of the tests (with PCL_WGICP_UNITY_TESTS)")
+# The tests' own code (assertions, scenes, set-up) takes a small part of their run: a Release
+# build compiles it at -O1, a quarter faster than at -O3 with the test run as long
+# (docs/BENCHMARKS.md). What they test, the library, keeps the build type's flags, as do the
+# programs and the benchmarks.
+set(PCL_WGICP_TESTS_OPTIMIZATION "-O1" CACHE STRING
+    "Optimisation of the tests' own code in Release builds (empty: the build type's flags)")
 # ThreadSanitizer cannot see the synchronisation inside Debian's (uninstrumented) oneTBB, but it
 # can see OpenMP's through libarcher: the sanitizer script's TSan build runs the same loops on
 # OpenMP (common/parallel.h) to check the library's own code for races.

@@ -11,14 +11,37 @@ if(PCL_WGICP_CORE_ONLY)
   endforeach()
 endif()
 
-# pcl_wgicp_precompile_test(<target> <owner variable>): the tests use the shared
-# precompiled header (CMakeLists.txt); the core-only build, which has no registration class,
-# precompiles GoogleTest's instead, once (the owner variable as in pcl_wgicp_precompile_shared).
+# A Release build compiles the tests at PCL_WGICP_TESTS_OPTIMIZATION (CMakeLists.txt).
+if(PCL_WGICP_TESTS_OPTIMIZATION AND CMAKE_BUILD_TYPE STREQUAL "Release")
+  set(PCL_WGICP_TESTS_OWN_OPTIMIZATION ON)
+else()
+  set(PCL_WGICP_TESTS_OWN_OPTIMIZATION OFF)
+endif()
+# pcl_wgicp_tests_optimize(<target>): the tests' optimisation, after the build type's flags
+# (GCC and clang take the last -O).
+function(pcl_wgicp_tests_optimize target)
+  if(PCL_WGICP_TESTS_OWN_OPTIMIZATION)
+    target_compile_options(${target} PRIVATE ${PCL_WGICP_TESTS_OPTIMIZATION})
+  endif()
+endfunction()
+
+# pcl_wgicp_precompile_test(<target> <owner variable>): the tests use the programs' shared
+# precompiled header (CMakeLists.txt) when they are compiled as the programs are. GCC takes the
+# optimisation a precompiled header was built with over the command line's (an -O1 test batch
+# with the -O3 header is the -O3 code, and as slow to compile), so tests at their own
+# optimisation precompile their own headers: once for the test files of the core-only build or
+# of one executable per file (the owner variable as in pcl_wgicp_precompile_shared), and not at
+# all for the one batch of the default build, which would be its header's only user (86 s
+# without one against 76 s plus 15 s with one, docs/BENCHMARKS.md).
 function(pcl_wgicp_precompile_test target owner_variable)
-  if(TARGET pcl_wgicp_consumer_pch)
+  if(TARGET pcl_wgicp_consumer_pch AND NOT PCL_WGICP_TESTS_OWN_OPTIMIZATION)
     pcl_wgicp_precompile_consumer(${target})
-  else()
+  elseif(PCL_WGICP_CORE_ONLY)
     pcl_wgicp_precompile_shared(${target} ${owner_variable} <gtest/gtest.h>)
+    set(${owner_variable} ${${owner_variable}} PARENT_SCOPE)
+  elseif(NOT PCL_WGICP_UNITY_TESTS)
+    pcl_wgicp_precompile_shared(${target} ${owner_variable} <gtest/gtest.h> <pcl_wgicp/wgicp.h>
+                                <pcl/io/pcd_io.h>)
     set(${owner_variable} ${${owner_variable}} PARENT_SCOPE)
   endif()
 endfunction()
@@ -31,6 +54,7 @@ file(GLOB PCL_WGICP_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS
 function(pcl_wgicp_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE pcl_wgicp pcl_wgicp_warnings GTest::gtest_main)
+  pcl_wgicp_tests_optimize(${name})
   if(NOT PCL_WGICP_UNITY_TESTS)
     target_link_libraries(${name} PRIVATE pcl_wgicp_test_support)
   endif()
@@ -70,5 +94,8 @@ if(NOT PCL_WGICP_UNITY_TESTS)
   target_link_libraries(pcl_wgicp_test_support PUBLIC pcl_wgicp PRIVATE pcl_wgicp_warnings)
   target_include_directories(pcl_wgicp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                              ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  pcl_wgicp_precompile_consumer(pcl_wgicp_test_support)
+  pcl_wgicp_tests_optimize(pcl_wgicp_test_support)
+  if(NOT PCL_WGICP_TESTS_OWN_OPTIMIZATION)
+    pcl_wgicp_precompile_consumer(pcl_wgicp_test_support)
+  endif()
 endif()
