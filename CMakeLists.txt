@@ -69,7 +69,17 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
+# PCL's pcl_io reads and writes the PCD files; its optional back-ends (VTK, OpenNI, OpenNI2, libusb)
+# serve nothing here. Found, they would cost half of the configure time (VTK's config finds X11,
+# MPI, Qt) and put their include folders and some forty libraries on every command line;
+# libpcl_io.so loads its own dependencies.
+foreach(package VTK OpenNI OpenNI2 libusb)
+  set(CMAKE_DISABLE_FIND_PACKAGE_${package} ON)
+endforeach()
 find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search registration io features filters)
+foreach(package VTK OpenNI OpenNI2 libusb)
+  unset(CMAKE_DISABLE_FIND_PACKAGE_${package})
+endforeach()
 find_package(Eigen3 REQUIRED NO_MODULE)
 # OpenMP gives the default thread count (OMP_NUM_THREADS, omp_set_num_threads); the library's
 # parallel loops run on oneTBB (common/parallel.h), which stays private to the library.
