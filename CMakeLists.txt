@@ -1,6 +1,7 @@
 cmake_minimum_required(VERSION 3.18) # unity batches by group (UNITY_BUILD_MODE GROUP)
-# Debian's PCL config pulls in VTK/MPI, whose checks need the C language.
-project(pcl_wgicp VERSION 0.2.0 LANGUAGES C CXX)
+# C++ only: the C language was enabled for the checks of VTK's config (X11, MPI), which PCL's
+# config no longer runs here (the find_package(PCL) below).
+project(pcl_wgicp VERSION 0.2.0 LANGUAGES CXX)
 
 option(PCL_WGICP_BUILD_TESTS "Build the unit tests" ON)
 option(PCL_WGICP_BUILD_EXAMPLES "Build the example programs" ON)
@@ -61,7 +62,6 @@ if(PCL_WGICP_USE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
     set(PCL_WGICP_CCACHE_LAUNCHER ${CMAKE_COMMAND} -E env
         CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
         ${PCL_WGICP_CCACHE})
-    set(CMAKE_C_COMPILER_LAUNCHER ${PCL_WGICP_CCACHE_LAUNCHER})
     set(CMAKE_CXX_COMPILER_LAUNCHER ${PCL_WGICP_CCACHE_LAUNCHER})
   endif()
 endif()
@@ -72,11 +72,13 @@ include(CMakePackageConfigHelpers)
 # PCL's pcl_io reads and writes the PCD files; its optional back-ends (VTK, OpenNI, OpenNI2, libusb)
 # serve nothing here. Found, they would cost half of the configure time (VTK's config finds X11,
 # MPI, Qt) and put their include folders and some forty libraries on every command line;
-# libpcl_io.so loads its own dependencies.
+# libpcl_io.so loads its own dependencies. QUIET: PCL's config would warn of each back-end left
+# out (a missing PCL is still an error).
 foreach(package VTK OpenNI OpenNI2 libusb)
   set(CMAKE_DISABLE_FIND_PACKAGE_${package} ON)
 endforeach()
-find_package(PCL 1.10 REQUIRED COMPONENTS common kdtree search registration io features filters)
+find_package(PCL 1.10 REQUIRED QUIET COMPONENTS common kdtree search registration io features
+             filters)
 foreach(package VTK OpenNI OpenNI2 libusb)
   unset(CMAKE_DISABLE_FIND_PACKAGE_${package})
 endforeach()
@@ -164,8 +166,10 @@ endif()
 
 # The programs, the tests and the benchmarks include the registration's public header: they
 # share one precompiled header of it and the third-party headers, built once by this target
-# (its one source is an empty file). The headers of GoogleTest and Google Benchmark stay out
-# of it: each is parsed by the one target that uses it (the tests are one batch). GCC uses the
+# (its one source is an empty file); the tests only where they are compiled as the programs are
+# (not in a Release build: PCL_WGICP_TESTS_OPTIMIZATION, tests/CMakeLists.txt). The headers of
+# GoogleTest and Google Benchmark stay out of it: each is parsed by the one target that uses it
+# (the tests are one batch). GCC uses the
 # header in a target with definitions of its own (the tests' data folder) because no
 # precompiled header mentions them (-Winvalid-pch warns otherwise; -Werror in CI fails).
 if(PCL_WGICP_PRECOMPILED_HEADERS AND NOT PCL_WGICP_CORE_ONLY
@@ -187,10 +191,10 @@ endfunction()
 
 # The tests before the library and the programs. Ninja (1.11, Debian 12's) starts the jobs
 # that are ready in the order build.ninja lists them, and CMake lists a folder's targets in the
-# order the folders are added: so the test batch, the longest compile, starts as soon as the
-# shared precompiled header is built, and the library's files keep the other core busy. With
-# the library first, the test batch started only after every library file, 95 s into a
-# 214 s build (docs/BENCHMARKS.md).
+# order the folders are added: so the test batch, the longest compile, starts first (as soon as
+# its precompiled header is built, where it uses one), and the library's files keep the other
+# core busy. With the library first, the test batch started only after every library file,
+# 95 s into a 214 s build (docs/BENCHMARKS.md).
 if(PCL_WGICP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

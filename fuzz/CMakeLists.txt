@@ -1,11 +1,10 @@
 # libFuzzer targets for every reader of untrusted input (clang only):
-#   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14 \
-#         -DPCL_WGICP_BUILD_FUZZERS=ON
+#   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DPCL_WGICP_BUILD_FUZZERS=ON
 # The library is compiled with coverage instrumentation and ASan + UBSan; each fuzz_<reader>.cpp
 # is one executable. scripts/fuzz.sh runs them, scripts/fuzz_replay.sh replays the corpus.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "PCL_WGICP_BUILD_FUZZERS needs clang (libFuzzer): "
-                      "-DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_C_COMPILER=clang-14")
+                      "-DCMAKE_CXX_COMPILER=clang++-14")
 endif()
 
 set(PCL_WGICP_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined

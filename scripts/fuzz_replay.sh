@@ -17,11 +17,10 @@ for f in fuzz/fuzz_*.cpp; do targets+=("$(basename "$f" .cpp)"); done
 prebuilt="${PCL_WGICP_FUZZ_PREBUILT:-0}"
 if [[ $prebuilt != 1 && ! -f "$build/CMakeCache.txt" ]]; then
   san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-  cmake -S . -B "$build" -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+  cmake -S . -B "$build" -DCMAKE_CXX_COMPILER=clang++-14 \
         -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only" \
-        "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only" -DPCL_WGICP_BUILD_FUZZERS=ON \
-        -DPCL_WGICP_BUILD_TESTS=OFF -DPCL_WGICP_BUILD_EXAMPLES=OFF "-DCMAKE_CXX_FLAGS=$san" \
-        "-DCMAKE_C_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" "-DCMAKE_SHARED_LINKER_FLAGS=$san" \
+        -DPCL_WGICP_BUILD_FUZZERS=ON -DPCL_WGICP_BUILD_TESTS=OFF -DPCL_WGICP_BUILD_EXAMPLES=OFF \
+        "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_EXE_LINKER_FLAGS=$san" "-DCMAKE_SHARED_LINKER_FLAGS=$san" \
         > /dev/null
 fi
 [[ $prebuilt == 1 ]] || cmake --build "$build" -j"${PCL_WGICP_JOBS:-$(nproc)}" --target "${targets[@]}"

@@ -21,9 +21,8 @@ what="${1:-all}"
 jobs="${PCL_WGICP_JOBS:-$(nproc)}"
 data_dir="$(pwd)/build-asan/no-data"
 if [[ "${PCL_WGICP_SANITIZE_DATA:-0}" == 1 ]]; then data_dir="$(pwd)/../shared/data"; fi
-common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
+common=(-DCMAKE_CXX_COMPILER=clang++-14
         -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
-        "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only"
         -DPCL_WGICP_BUILD_EXAMPLES=OFF -DPCL_WGICP_BUILD_BENCHMARKS=OFF -DPCL_WGICP_WERROR=ON
         -DPCL_WGICP_UNITY_TESTS=OFF)
 asan_tests=(test_sequence_io test_model_io test_model_path test_fuzz_regressions
@@ -40,7 +39,7 @@ tsan_flags="-fsanitize=thread -fno-omit-frame-pointer"
 configure() {
   local dir="$1" san="$2"
   shift 2
-  cmake -S . -B "$dir" "$@" "-DCMAKE_CXX_FLAGS=$san" "-DCMAKE_C_FLAGS=$san" \
+  cmake -S . -B "$dir" "$@" "-DCMAKE_CXX_FLAGS=$san" \
         "-DCMAKE_EXE_LINKER_FLAGS=$san" "-DCMAKE_SHARED_LINKER_FLAGS=$san" > /dev/null
 }
 use_asan_runtime() {
@@ -66,8 +65,8 @@ if [[ "$what" == ci ]]; then
   # network take minutes instrumented (finite differences over every input and parameter, a
   # training loop; 131, 25 and 12 s under ASan): the full asan/tsan modes run them.
   ci_filter="-WeightNetwork.InputGradientMatchesFiniteDifferences:WeightNetwork.ParameterGradientMatchesFiniteDifferences:Adam.TrainsTheNetworkOnAToyTarget"
-  ci_common=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14
-             -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O1" "-DCMAKE_C_FLAGS_RELEASE=-O1"
+  ci_common=(-DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=Release
+             "-DCMAKE_CXX_FLAGS_RELEASE=-O1"
              -DPCL_WGICP_CORE_ONLY=ON -DPCL_WGICP_WERROR=ON -DPCL_WGICP_DATA_DIR="$data_dir")
   t0=$(date +%s)
   configure build-asan-core "$asan_flags" "${ci_common[@]}" -DPCL_WGICP_BUILD_FUZZERS=ON
