@@ -36,7 +36,7 @@ endif()
 set(PCL_WGICP_UNITY_TEST_BATCHES ${PCL_WGICP_UNITY_TEST_BATCHES_DEFAULT} CACHE STRING
     "Unity batches of the tests (with PCL_WGICP_UNITY_TESTS)")
 # The tests' own code (assertions, scenes, set-up) takes a small part of their run: a Release
-# build compiles it at -O1, a quarter faster than at -O3 with the test run as long
+# build compiles it at -O1, in 30 % less time than at -O3, and the test run is as long
 # (docs/BENCHMARKS.md). What they test, the library, keeps the build type's flags, as do the
 # programs and the benchmarks.
 set(PCL_WGICP_TESTS_OPTIMIZATION "-O1" CACHE STRING
@@ -169,9 +169,9 @@ endif()
 # (its one source is an empty file); the tests only where they are compiled as the programs are
 # (not in a Release build: PCL_WGICP_TESTS_OPTIMIZATION, tests/CMakeLists.txt). The headers of
 # GoogleTest and Google Benchmark stay out of it: each is parsed by the one target that uses it
-# (the tests are one batch). GCC uses the
-# header in a target with definitions of its own (the tests' data folder) because no
-# precompiled header mentions them (-Winvalid-pch warns otherwise; -Werror in CI fails).
+# (the tests are one batch). GCC uses the header in a target with definitions of its own (the
+# tests' data folder) because no precompiled header mentions them (-Winvalid-pch warns
+# otherwise; -Werror in CI fails).
 if(PCL_WGICP_PRECOMPILED_HEADERS AND NOT PCL_WGICP_CORE_ONLY
    AND (PCL_WGICP_BUILD_TESTS OR PCL_WGICP_BUILD_EXAMPLES OR PCL_WGICP_BUILD_BENCHMARKS))
   file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp_consumer_pch.cpp
