@@ -1,4 +1,5 @@
-// Lidar odometry, frame-to-frame or scan-to-map (odometry/odometry.h).
+// Lidar odometry, frame-to-frame or scan-to-map (odometry/odometry.h); a frame's stages
+// 1-3 are frame_preparation.cpp's.
 
 // GCC 12 at -O3 reports a false -Warray-bounds inside Eigen's SSE loads when PCL's own
 // GICP (its SVD transformation estimation) is instantiated; it is not in this file's
@@ -7,7 +8,6 @@
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #endif
 #include <pcl_wgicp/common/stopwatch.h>
-#include <pcl_wgicp/common/voxel_downsample.h>
 #include <pcl_wgicp/odometry/odometry.h>
 
 #include <pcl_wgicp/core/angles.h>
@@ -18,6 +18,7 @@
 #include <pcl_wgicp/wgicp.h>
 
 #include "check_options.h"
+#include "frame_preparation.h"
 #include "local_map.h"
 
 #include <pcl/common/io.h>
@@ -249,56 +250,12 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan,
                                   StageTimes& ms,
                                   const Eigen::Matrix4d* motion_override)
 {
-  if (!scan)
-    throw OdometryError("frame " + std::to_string(records_.size()) + ": no cloud");
-  Frame frame;
-  // Stage 1: deskew with the constant-velocity motion (once known: see addFrame).
-  auto t = Clock::now();
-  typename Cloud::ConstPtr input = scan;
-  if (options_.deskew && impl_->motion_known) {
-    const core::SweepMotion motion(motion_override ? *motion_override : impl_->velocity,
-                                   options_.frame_period,
-                                   options_.sweep);
-    typename Cloud::Ptr deskewed(new Cloud(*scan));
-    if (times)
-      for (std::size_t i = 0; i < deskewed->size(); ++i) {
-        auto& p = (*deskewed)[i];
-        motion.applyAt((*times)[i], p.x, p.y, p.z);
-      }
-    else
-      for (auto& p : *deskewed)
-        motion.apply(p.x, p.y, p.z);
-    input = deskewed;
-    ms.deskew = msSince(t);
-  }
-  // Stage 2: downsample.
-  t = Clock::now();
-  if (options_.voxel_size > 0.0) {
-    frame.cloud = common::voxelDownsample<PointT>(input, options_.voxel_size);
-  } else
-    frame.cloud = input;
-  ms.downsample = msSince(t);
-  if (frame.cloud->size() < options_.min_points)
-    throw OdometryError("only " + std::to_string(frame.cloud->size())
-                        + " points after voxel downsampling");
-  // Stage 3: covariances and weights.
-  if (impl_->estimator) {
-    t = Clock::now();
-    pcl::PointCloud<PointWeight> weights;
-    impl_->estimator->setInputCloud(frame.cloud);
-    impl_->estimator->compute(weights);
-    if (weights.size() != frame.cloud->size())
-      throw OdometryError("frame " + std::to_string(records_.size())
-                          + ": the weight estimation failed");
-    auto values = std::make_shared<std::vector<float>>(weights.size());
-    for (std::size_t i = 0; i < weights.size(); ++i)
-      (*values)[i] = weights[i].weight;
-    frame.weights = std::move(values);
-    frame.covariances = impl_->estimator->getCovariances(); // null for a cell model
-    frame.tree = impl_->estimator->getSearchTree();
-    ms.network = msSince(t);
-  }
-  return frame;
+  // Deskewed with the constant-velocity motion once it is known (see addFrame).
+  const Eigen::Matrix4d* motion = nullptr;
+  if (options_.deskew && impl_->motion_known)
+    motion = motion_override ? motion_override : &impl_->velocity;
+  return prepareFrame<PointT>(
+      scan, times, motion, options_, impl_->estimator.get(), records_.size(), ms);
 }
 
 template <typename PointT, typename Scalar>

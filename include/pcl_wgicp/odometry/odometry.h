@@ -233,7 +233,7 @@ public:
 private:
   struct Impl;
 
-  /** Stages 2-3: downsample, estimate weights. */
+  /** Stages 1-3: deskew, downsample, estimate weights and covariances. */
   Frame prepare(const typename Cloud::ConstPtr& scan,
                 const std::vector<float>* times,
                 StageTimes& ms,

@@ -1,0 +1,97 @@
+// Odometry's stages 1-3 of a frame (odometry/odometry.h): deskew, voxel downsampling,
+// weights and covariances.
+#include "frame_preparation.h"
+
+#include <pcl_wgicp/common/stopwatch.h>
+#include <pcl_wgicp/common/voxel_downsample.h>
+#include <pcl_wgicp/core/deskew.h>
+
+#include <memory>
+#include <string>
+#include <utility>
+
+namespace pcl_wgicp
+{
+namespace odometry
+{
+
+template <typename PointT>
+PreparedFrame<PointT>
+prepareFrame(const typename pcl::PointCloud<PointT>::ConstPtr& scan,
+             const std::vector<float>* times,
+             const Eigen::Matrix4d* motion_per_frame,
+             const OdometryOptions& options,
+             PointWeightEstimation<PointT>* estimator,
+             std::size_t index,
+             StageTimes& ms)
+{
+  using Cloud = pcl::PointCloud<PointT>;
+  using common::Clock;
+  using common::msSince;
+  PreparedFrame<PointT> frame;
+  if (!scan)
+    throw OdometryError("frame " + std::to_string(index) + ": no cloud");
+  // Stage 1: deskew.
+  auto t = Clock::now();
+  typename Cloud::ConstPtr input = scan;
+  if (motion_per_frame) {
+    const core::SweepMotion motion(
+        *motion_per_frame, options.frame_period, options.sweep);
+    typename Cloud::Ptr deskewed(new Cloud(*scan));
+    if (times)
+      for (std::size_t i = 0; i < deskewed->size(); ++i) {
+        auto& p = (*deskewed)[i];
+        motion.applyAt((*times)[i], p.x, p.y, p.z);
+      }
+    else
+      for (auto& p : *deskewed)
+        motion.apply(p.x, p.y, p.z);
+    input = deskewed;
+    ms.deskew = msSince(t);
+  }
+  // Stage 2: downsample.
+  t = Clock::now();
+  if (options.voxel_size > 0.0) {
+    frame.cloud = common::voxelDownsample<PointT>(input, options.voxel_size);
+  } else
+    frame.cloud = input;
+  ms.downsample = msSince(t);
+  if (frame.cloud->size() < options.min_points)
+    throw OdometryError("only " + std::to_string(frame.cloud->size())
+                        + " points after voxel downsampling");
+  // Stage 3: covariances and weights.
+  if (estimator) {
+    t = Clock::now();
+    pcl::PointCloud<PointWeight> weights;
+    estimator->setInputCloud(frame.cloud);
+    estimator->compute(weights);
+    if (weights.size() != frame.cloud->size())
+      throw OdometryError("frame " + std::to_string(index)
+                          + ": the weight estimation failed");
+    auto values = std::make_shared<std::vector<float>>(weights.size());
+    for (std::size_t i = 0; i < weights.size(); ++i)
+      (*values)[i] = weights[i].weight;
+    frame.weights = std::move(values);
+    frame.covariances = estimator->getCovariances(); // null for a cell model
+    frame.tree = estimator->getSearchTree();
+    ms.network = msSince(t);
+  }
+  return frame;
+}
+
+// The point types of Odometry's instantiations (odometry.cpp).
+#define PCL_WGICP_INSTANTIATE_PREPARE_FRAME(PointT)                                    \
+  template PreparedFrame<PointT> prepareFrame<PointT>(                                 \
+      const pcl::PointCloud<PointT>::ConstPtr&,                                        \
+      const std::vector<float>*,                                                       \
+      const Eigen::Matrix4d*,                                                          \
+      const OdometryOptions&,                                                          \
+      PointWeightEstimation<PointT>*,                                                  \
+      std::size_t,                                                                     \
+      StageTimes&);
+PCL_WGICP_INSTANTIATE_PREPARE_FRAME(pcl::PointXYZ)
+PCL_WGICP_INSTANTIATE_PREPARE_FRAME(pcl::PointXYZI)
+#undef PCL_WGICP_INSTANTIATE_PREPARE_FRAME
+
+} // namespace odometry
+} // namespace pcl_wgicp
