@@ -54,8 +54,8 @@ struct Operands {
 
 /** C[:, j] = sum_p A[:, p] B(p, j) (+ bias) for an m-row tile of MV 16-float vectors
  * (the last one masked) and NR columns. Aligned to a cache line: its k loop is the
- * network's hot loop, whose speed otherwise moved with the code the linker put before it
- * (4 % between two builds of identical kernel code, docs/BENCHMARKS.md). */
+ * network's hot loop, whose speed otherwise moved with the code the linker put before
+ * it (4 % between two builds of identical kernel code, docs/BENCHMARKS.md). */
 template <int MV, int NR>
 __attribute__((target("avx512f"), aligned(64))) inline void
 tileAvx512(int k, const Operands& o, __mmask16 last)
