@@ -17,26 +17,24 @@ namespace odometry
 
 template <typename PointT>
 PreparedFrame<PointT>
-prepareFrame(const typename pcl::PointCloud<PointT>::ConstPtr& scan,
-             const std::vector<float>* times,
-             const Eigen::Matrix4d* motion_per_frame,
+prepareFrame(const FrameInput<PointT>& in,
              const OdometryOptions& options,
-             PointWeightEstimation<PointT>* estimator,
-             std::size_t index,
              StageTimes& ms)
 {
   using Cloud = pcl::PointCloud<PointT>;
   using common::Clock;
   using common::msSince;
+  const typename Cloud::ConstPtr& scan = in.scan;
+  const std::vector<float>* times = in.times;
   PreparedFrame<PointT> frame;
   if (!scan)
-    throw OdometryError("frame " + std::to_string(index) + ": no cloud");
+    throw OdometryError("frame " + std::to_string(in.index) + ": no cloud");
   // Stage 1: deskew.
   auto t = Clock::now();
   typename Cloud::ConstPtr input = scan;
-  if (motion_per_frame) {
+  if (in.motion_per_frame) {
     const core::SweepMotion motion(
-        *motion_per_frame, options.frame_period, options.sweep);
+        *in.motion_per_frame, options.frame_period, options.sweep);
     typename Cloud::Ptr deskewed(new Cloud(*scan));
     if (times)
       for (std::size_t i = 0; i < deskewed->size(); ++i) {
@@ -60,13 +58,13 @@ prepareFrame(const typename pcl::PointCloud<PointT>::ConstPtr& scan,
     throw OdometryError("only " + std::to_string(frame.cloud->size())
                         + " points after voxel downsampling");
   // Stage 3: covariances and weights.
-  if (estimator) {
+  if (PointWeightEstimation<PointT>* estimator = in.estimator) {
     t = Clock::now();
     pcl::PointCloud<PointWeight> weights;
     estimator->setInputCloud(frame.cloud);
     estimator->compute(weights);
     if (weights.size() != frame.cloud->size())
-      throw OdometryError("frame " + std::to_string(index)
+      throw OdometryError("frame " + std::to_string(in.index)
                           + ": the weight estimation failed");
     auto values = std::make_shared<std::vector<float>>(weights.size());
     for (std::size_t i = 0; i < weights.size(); ++i)
@@ -82,13 +80,7 @@ prepareFrame(const typename pcl::PointCloud<PointT>::ConstPtr& scan,
 // The point types of Odometry's instantiations (odometry.cpp).
 #define PCL_WGICP_INSTANTIATE_PREPARE_FRAME(PointT)                                    \
   template PreparedFrame<PointT> prepareFrame<PointT>(                                 \
-      const pcl::PointCloud<PointT>::ConstPtr&,                                        \
-      const std::vector<float>*,                                                       \
-      const Eigen::Matrix4d*,                                                          \
-      const OdometryOptions&,                                                          \
-      PointWeightEstimation<PointT>*,                                                  \
-      std::size_t,                                                                     \
-      StageTimes&);
+      const FrameInput<PointT>&, const OdometryOptions&, StageTimes&);
 PCL_WGICP_INSTANTIATE_PREPARE_FRAME(pcl::PointXYZ)
 PCL_WGICP_INSTANTIATE_PREPARE_FRAME(pcl::PointXYZI)
 #undef PCL_WGICP_INSTANTIATE_PREPARE_FRAME

@@ -14,22 +14,29 @@ namespace pcl_wgicp
 namespace odometry
 {
 
-/** Stages 1-3 of a frame: the scan deskewed with the motion per frame period
- * `motion_per_frame` (T_{i-1}_i; null: not deskewed) and the per-point `times` (null:
- * by azimuth, OdometryOptions::sweep), voxel-downsampled (OdometryOptions::voxel_size),
- * and weighed by `estimator` (null: no weights), which also hands over its covariances
- * and kd-tree. Instantiated for pcl::PointXYZ and pcl::PointXYZI. \throws OdometryError
- * naming frame `index` for a null scan, too few points left
+/** What stages 1-3 of a frame take besides the options. */
+template <typename PointT> struct FrameInput {
+  typename pcl::PointCloud<PointT>::ConstPtr scan;
+  /** Per-point times (OdometryOptions::deskew); null: each point's time from its
+   * azimuth (OdometryOptions::sweep). */
+  const std::vector<float>* times = nullptr;
+  /** The motion T_{i-1}_i over one frame period to deskew with; null: not deskewed. */
+  const Eigen::Matrix4d* motion_per_frame = nullptr;
+  /** Weights (with the covariances and kd-tree it hands over); null: none. */
+  PointWeightEstimation<PointT>* estimator = nullptr;
+  /** The frame's number, for the error messages. */
+  std::size_t index = 0;
+};
+
+/** Stages 1-3 of a frame: the scan deskewed, voxel-downsampled
+ * (OdometryOptions::voxel_size) and weighed. Instantiated for pcl::PointXYZ and
+ * pcl::PointXYZI.
+ * \throws OdometryError naming the frame for a null scan, too few points left
  * (OdometryOptions::min_points) or a failed weight estimation */
 template <typename PointT>
-PreparedFrame<PointT>
-prepareFrame(const typename pcl::PointCloud<PointT>::ConstPtr& scan,
-             const std::vector<float>* times,
-             const Eigen::Matrix4d* motion_per_frame,
-             const OdometryOptions& options,
-             PointWeightEstimation<PointT>* estimator,
-             std::size_t index,
-             StageTimes& ms);
+PreparedFrame<PointT> prepareFrame(const FrameInput<PointT>& in,
+                                   const OdometryOptions& options,
+                                   StageTimes& ms);
 
 } // namespace odometry
 } // namespace pcl_wgicp

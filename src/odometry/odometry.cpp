@@ -250,12 +250,15 @@ Odometry<PointT, Scalar>::prepare(const typename Cloud::ConstPtr& scan,
                                   StageTimes& ms,
                                   const Eigen::Matrix4d* motion_override)
 {
+  FrameInput<PointT> in;
+  in.scan = scan;
+  in.times = times;
   // Deskewed with the constant-velocity motion once it is known (see addFrame).
-  const Eigen::Matrix4d* motion = nullptr;
   if (options_.deskew && impl_->motion_known)
-    motion = motion_override ? motion_override : &impl_->velocity;
-  return prepareFrame<PointT>(
-      scan, times, motion, options_, impl_->estimator.get(), records_.size(), ms);
+    in.motion_per_frame = motion_override ? motion_override : &impl_->velocity;
+  in.estimator = impl_->estimator.get();
+  in.index = records_.size();
+  return prepareFrame(in, options_, ms);
 }
 
 template <typename PointT, typename Scalar>
