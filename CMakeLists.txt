@@ -74,12 +74,13 @@ include(CMakePackageConfigHelpers)
 # MPI, Qt) and put their include folders and some forty libraries on every command line;
 # libpcl_io.so loads its own dependencies. QUIET: PCL's config would warn of each back-end left
 # out (a missing PCL is still an error).
-foreach(package VTK OpenNI OpenNI2 libusb)
+set(pcl_io_backends VTK OpenNI OpenNI2 libusb)
+foreach(package ${pcl_io_backends})
   set(CMAKE_DISABLE_FIND_PACKAGE_${package} ON)
 endforeach()
 find_package(PCL 1.10 REQUIRED QUIET COMPONENTS common kdtree search registration io features
              filters)
-foreach(package VTK OpenNI OpenNI2 libusb)
+foreach(package ${pcl_io_backends})
   unset(CMAKE_DISABLE_FIND_PACKAGE_${package})
 endforeach()
 find_package(Eigen3 REQUIRED NO_MODULE)
@@ -120,6 +121,8 @@ target_compile_options(pcl_wgicp_warnings INTERFACE -Wall -Wextra
 set(PCL_WGICP_PCH_HEADERS <pcl/point_cloud.h> <pcl/point_types.h> <Eigen/Core>
     <Eigen/Geometry> <Eigen/StdVector> <algorithm> <cmath> <functional> <memory> <string>
     <vector>)
+# What the programs, the tests and the benchmarks precompile on top of them.
+set(PCL_WGICP_CONSUMER_PCH_HEADERS <pcl_wgicp/wgicp.h> <pcl/io/pcd_io.h>)
 # pcl_wgicp_unity_batches(<target> <batches> <sources...>): compile the sources in
 # <batches> unity batches, dealt to them in turn (in the order given), so that the batches
 # take about as long and end together.
@@ -179,7 +182,7 @@ if(PCL_WGICP_PRECOMPILED_HEADERS AND NOT PCL_WGICP_CORE_ONLY
   add_library(pcl_wgicp_consumer_pch OBJECT EXCLUDE_FROM_ALL
               ${CMAKE_CURRENT_BINARY_DIR}/pcl_wgicp_consumer_pch.cpp)
   target_link_libraries(pcl_wgicp_consumer_pch PRIVATE pcl_wgicp pcl_wgicp_warnings)
-  pcl_wgicp_precompile(pcl_wgicp_consumer_pch <pcl_wgicp/wgicp.h> <pcl/io/pcd_io.h>)
+  pcl_wgicp_precompile(pcl_wgicp_consumer_pch ${PCL_WGICP_CONSUMER_PCH_HEADERS})
 endif()
 # pcl_wgicp_precompile_consumer(<target>): a program, test or benchmark uses the shared
 # precompiled header.

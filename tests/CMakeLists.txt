@@ -41,8 +41,8 @@ function(pcl_wgicp_precompile_test target owner_variable)
     pcl_wgicp_precompile_shared(${target} ${owner_variable} <gtest/gtest.h>)
     set(${owner_variable} ${${owner_variable}} PARENT_SCOPE)
   elseif(NOT PCL_WGICP_UNITY_TESTS)
-    pcl_wgicp_precompile_shared(${target} ${owner_variable} <gtest/gtest.h> <pcl_wgicp/wgicp.h>
-                                <pcl/io/pcd_io.h>)
+    pcl_wgicp_precompile_shared(${target} ${owner_variable} <gtest/gtest.h>
+                                ${PCL_WGICP_CONSUMER_PCH_HEADERS})
     set(${owner_variable} ${${owner_variable}} PARENT_SCOPE)
   endif()
 endfunction()
